@@ -225,6 +225,9 @@ class SimulationSection(_Strict):
     ``cache_dir`` (default ``$DEMCAL_CACHE_DIR`` or ``~/.cache/demcal``). ``threads`` caps
     the engine's Numba threads for this run (default: Numba's setting; use 1 per worker when
     several runs share the cores — oversubscribed threads slow the kernels many times over).
+    ``rolling_model`` is the engine's rolling resistance: ``"epsd"`` (default, the
+    elastic–plastic rolling spring) or ``"cdt"`` (EDEM's constant directional torque); both
+    limit the torque to μ_r F_n R (docs/engine.md, "Rolling resistance").
     """
 
     dt_s: float | None = Field(default=None, gt=0.0)
@@ -239,6 +242,7 @@ class SimulationSection(_Strict):
     progress_interval_s: float = Field(default=0.5, gt=0.0)
     threads: int | None = Field(default=None, ge=1)
     local_damping: float = Field(default=0.0, ge=0.0, lt=1.0)
+    rolling_model: Literal["epsd", "cdt"] = "epsd"
 
 
 # --------------------------------------------------------------------------- SI view

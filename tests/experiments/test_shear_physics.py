@@ -12,6 +12,7 @@ import pytest
 import trimesh
 
 from demcal.experiments import ShearTest
+from demcal.tools import blade_geometry_mm
 
 WEAK = {"critical_normal_stress_Pa": 5e4, "critical_shear_stress_Pa": 5e4}
 
@@ -62,7 +63,10 @@ def test_bonds_break_along_the_blade_path_first(runs, small_cfg):
     r_c = float(np.mean(spec.contact_radius))
     r = float(np.mean(spec.radius))
     first = np.abs(pos[: max(5, len(pos) // 5), 0])  # |x| of the first fifth of the breaks
-    assert np.median(first) < r  # breaking starts at the blade plane x = 0 ...
+    # breaking starts among the spheres the blade touches: centres within half the blade's
+    # thickness (1 mm flat blade) plus one radius of its plane x = 0 ...
+    half_t = 0.5 * blade_geometry_mm(**small_cfg.test.tool_geometry).thickness
+    assert np.median(first) < half_t + r
     assert np.all(first < 4.0 * r)  # ... and no farther than two sphere diameters from it
     # those first breaks lie below the blade edge at their time (the blade has reached them)
     k = first.size
@@ -127,3 +131,27 @@ def test_paper_strengths_leave_every_bond_intact_in_shear(runs):
     res = runs()
     assert res.indices["bonds_broken"] == 0
     assert res.indices["peak_displacement_m"] > 0.9 * res.curve["displacement_m"][-1]
+
+
+def test_shear_index_does_not_depend_on_the_time_step(runs):
+    """With the EPSD rolling model the integrator's error is second order: the mean shear force
+    at dt_fraction 0.1 and 0.5 agrees to 1 % (measured 0.15 %). The constant directional torque
+    fails this (14.53 vs 12.73 N, 12 %): its sign chatter is a per-step artefact (docs/engine.md,
+    "Rolling resistance")."""
+    fine = runs(dt_fraction=0.1).indices["mean_force_N"]
+    coarse = runs(dt_fraction=0.5).indices["mean_force_N"]
+    assert coarse == pytest.approx(fine, rel=0.01)
+
+
+def test_rolling_resistance_adds_to_the_shear_force(runs):
+    """Rolling resistance can only resist: the blade needs more force with the pairs' μ_r than
+    with μ_r = 0 (measured 14.0 vs 13.6 N at ×50). At the lab's speed the CDT model gave
+    less (11.5 vs 13.8 N): its chatter lets the network creep."""
+    base = runs().indices["mean_force_N"]
+    free = runs(
+        **{
+            "interactions.FTB-FTB.rolling_friction": 0.0,
+            "interactions.FTB-steel.rolling_friction": 0.0,
+        }
+    ).indices["mean_force_N"]
+    assert base > free * 1.01

@@ -37,6 +37,8 @@ BLOCK_STRIDE = BOND_BLOCK + 4
 
 
 # status codes returned by advance()
+ROLL_CDT = 0  # rolling models: the index in simulation.ROLLING_MODELS
+ROLL_EPSD = 1
 STATUS_DONE = 0
 STATUS_REBUILD = 1
 STATUS_DIVERGED = 2
@@ -118,6 +120,59 @@ def hertz_mindlin(
     hist[k, 1] = hy
     hist[k, 2] = hz
     return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fnp
+
+
+@njit(cache=True, inline="always")
+def _has_history(hist, k):
+    """True if contact k carries any history (tangential or rolling spring)."""
+    for c in range(hist.shape[1]):
+        if hist[k, c] != 0.0:
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _rolling_spring(hist, k, wx, wy, wz, nx, ny, nz, kr, cap, dt):
+    """Elastic–plastic rolling spring (Ai et al. 2011, Powder Technol. 206, model C, without
+    its dashpot), the moment on the first body stored in ``hist[k, 3:6]`` (N m).
+
+    (wx, wy, wz) is the first body's spin relative to the second (rad/s); its rolling part
+    w_r = w − (w·n) n turns the spring: M ← M − k_r w_r δt, with the stored M first turned into
+    the current tangent plane (magnitude kept) and |M| capped at ``cap`` = μ_r F_n R_r (the
+    EDEM torque limit: while rolling on, the spring holds exactly the constant directional
+    torque). k_r = 2.25 k_n μ_r² R_r² with k_n the Hertz normal stiffness (Iwashita & Oda 1998).
+    Returns the moment on the first body; the second gets −M.
+    """
+    mx = hist[k, 3]
+    my = hist[k, 4]
+    mz = hist[k, 5]
+    m2 = mx * mx + my * my + mz * mz
+    if m2 > 0.0:
+        mn = mx * nx + my * ny + mz * nz
+        mx -= mn * nx
+        my -= mn * ny
+        mz -= mn * nz
+        p2 = mx * mx + my * my + mz * mz
+        if p2 > 0.0:
+            s = math.sqrt(m2 / p2)
+            mx *= s
+            my *= s
+            mz *= s
+    wn = wx * nx + wy * ny + wz * nz
+    kdt = kr * dt
+    mx -= kdt * (wx - wn * nx)
+    my -= kdt * (wy - wn * ny)
+    mz -= kdt * (wz - wn * nz)
+    m2 = mx * mx + my * my + mz * mz
+    if m2 > cap * cap:
+        s = cap / math.sqrt(m2)
+        mx *= s
+        my *= s
+        mz *= s
+    hist[k, 3] = mx
+    hist[k, 4] = my
+    hist[k, 5] = mz
+    return mx, my, mz
 
 
 @njit(cache=True, inline="always")
@@ -267,6 +322,7 @@ def pair_forces(
     p_beta,
     p_mus,
     p_mur,
+    roll_model,
     mass,
     dt,
 ):
@@ -291,6 +347,7 @@ def pair_forces(
         p_beta,
         p_mus,
         p_mur,
+        roll_model,
         mass,
         dt,
     )
@@ -461,6 +518,7 @@ def wall_forces(
     p_beta,
     p_mus,
     p_mur,
+    roll_model,
     dt,
 ):
     """Sphere–triangle-mesh contacts (Hertz–Mindlin with R* = R, m* = m, rolling friction).
@@ -507,6 +565,7 @@ def wall_forces(
         p_beta,
         p_mus,
         p_mur,
+        roll_model,
         dt,
     )
 
@@ -718,6 +777,7 @@ def _pairs_range(
     p_beta,
     p_mus,
     p_mur,
+    roll_model,
     mass,
     dt,
 ):
@@ -736,9 +796,8 @@ def _pairs_range(
             d2 = dx * dx + dy * dy + dz * dz
             if d2 >= rs * rs:
                 c_act[k] = 0
-                c_hist[k, 0] = 0.0
-                c_hist[k, 1] = 0.0
-                c_hist[k, 2] = 0.0
+                for c in range(c_hist.shape[1]):
+                    c_hist[k, c] = 0.0
                 continue
             c_act[k] = 1
             dist = math.sqrt(d2)
@@ -787,9 +846,32 @@ def _pairs_range(
             # torques of the contact force about each centre
             tix, tiy, tiz = _cross(ai * nx, ai * ny, ai * nz, -fx, -fy, -fz)
             tjx, tjy, tjz = _cross(-aj * nx, -aj * ny, -aj * nz, fx, fy, fz)
-            # rolling friction: constant directional torque -mu_r F_n R w_rel_hat
             mur = p_mur[mi, mj]
-            if mur > 0.0 and fn > 0.0:
+            if mur > 0.0 and fn > 0.0 and roll_model == ROLL_EPSD:
+                # elastic-plastic rolling spring on the rolling part of w_i - w_j
+                rr = 0.5 * (ri + rj)
+                kr = 2.25 * (2.0 * p_estar[mi, mj] * math.sqrt(rstar * delta)) * (mur * rr) ** 2
+                mx, my, mz = _rolling_spring(
+                    c_hist,
+                    k,
+                    w[i, 0] - w[j, 0],
+                    w[i, 1] - w[j, 1],
+                    w[i, 2] - w[j, 2],
+                    nx,
+                    ny,
+                    nz,
+                    kr,
+                    mur * fn * rr,
+                    dt,
+                )
+                tix += mx
+                tiy += my
+                tiz += mz
+                tjx -= mx
+                tjy -= my
+                tjz -= mz
+            elif mur > 0.0 and fn > 0.0:
+                # rolling friction: constant directional torque -mu_r F_n R w_rel_hat
                 wx = w[i, 0] - w[j, 0]
                 wy = w[i, 1] - w[j, 1]
                 wz = w[i, 2] - w[j, 2]
@@ -1314,6 +1396,7 @@ def _walls_range(
     p_beta,
     p_mus,
     p_mur,
+    roll_model,
     dt,
 ):
     """Items lo..hi-1 of ``wall_forces`` (serial; called per chunk by forces_fused)."""
@@ -1378,32 +1461,28 @@ def _walls_range(
                 n_kept += 1
             else:
                 # 2 marks "had history last step, no longer in contact" (may hand it over)
-                if w_hist[k, 0] != 0.0 or w_hist[k, 1] != 0.0 or w_hist[k, 2] != 0.0:
+                if _has_history(w_hist, k):
                     w_act[k] = 2
                 else:
                     w_act[k] = 0
         if n_kept == 0:
             for k in range(k0, k1):
                 w_act[k] = 0
-                w_hist[k, 0] = 0.0
-                w_hist[k, 1] = 0.0
-                w_hist[k, 2] = 0.0
+                for c in range(w_hist.shape[1]):
+                    w_hist[k, c] = 0.0
         # pass 2: forces
         for k in range(k0, k1):
             if w_act[k] != 1:
                 continue
             t = w_tri[k]
             m = tri_mesh[t]
-            if w_hist[k, 0] == 0.0 and w_hist[k, 1] == 0.0 and w_hist[k, 2] == 0.0:
+            if not _has_history(w_hist, k):
                 # a new contact: take over the history of a released neighbour on this mesh
                 for k2 in range(k0, k1):
                     if w_act[k2] == 2 and tri_mesh[w_tri[k2]] == m:
-                        w_hist[k, 0] = w_hist[k2, 0]
-                        w_hist[k, 1] = w_hist[k2, 1]
-                        w_hist[k, 2] = w_hist[k2, 2]
-                        w_hist[k2, 0] = 0.0
-                        w_hist[k2, 1] = 0.0
-                        w_hist[k2, 2] = 0.0
+                        for c in range(w_hist.shape[1]):
+                            w_hist[k, c] = w_hist[k2, c]
+                            w_hist[k2, c] = 0.0
                         w_act[k2] = 0
                         break
             qx, qy, qz, feat = _tri_closest(t, px, py, pz, tri_v, tri_mesh, mesh_pose)
@@ -1447,7 +1526,26 @@ def _walls_range(
             )
             tix, tiy, tiz = _cross(a * nx, a * ny, a * nz, -fx, -fy, -fz)
             mur = p_mur[mi, mw]
-            if mur > 0.0 and fn > 0.0:
+            if mur > 0.0 and fn > 0.0 and roll_model == ROLL_EPSD:
+                # rolling spring on the sphere's spin relative to the mesh (R* = R)
+                kr = 2.25 * (2.0 * p_estar[mi, mw] * math.sqrt(rp * delta)) * (mur * rp) ** 2
+                mx, my, mz = _rolling_spring(
+                    w_hist,
+                    k,
+                    w[p, 0] - mesh_omega[m, 0],
+                    w[p, 1] - mesh_omega[m, 1],
+                    w[p, 2] - mesh_omega[m, 2],
+                    nx,
+                    ny,
+                    nz,
+                    kr,
+                    mur * fn * rp,
+                    dt,
+                )
+                tix += mx
+                tiy += my
+                tiz += mz
+            elif mur > 0.0 and fn > 0.0:
                 wx = w[p, 0]
                 wy = w[p, 1]
                 wz = w[p, 2]
@@ -1477,9 +1575,8 @@ def _walls_range(
         for k in range(k0, k1):
             if w_act[k] == 2:
                 w_act[k] = 0
-                w_hist[k, 0] = 0.0
-                w_hist[k, 1] = 0.0
-                w_hist[k, 2] = 0.0
+                for c in range(w_hist.shape[1]):
+                    w_hist[k, c] = 0.0
         w_fp[row, 0] = fpx
         w_fp[row, 1] = fpy
         w_fp[row, 2] = fpz
@@ -1660,6 +1757,7 @@ def forces_fused(
     p_beta,
     p_mus,
     p_mur,
+    roll_model,
     mass,
     dt,
     b_i,
@@ -1734,6 +1832,7 @@ def forces_fused(
             p_beta,
             p_mus,
             p_mur,
+            roll_model,
             mass,
             dt,
         )
@@ -1809,6 +1908,7 @@ def forces_fused(
             p_beta,
             p_mus,
             p_mur,
+            roll_model,
             dt,
         )
 
@@ -2028,6 +2128,7 @@ def advance(
     p_beta,
     p_mus,
     p_mur,
+    roll_model,
     b_i,
     b_j,
     b_intact,
@@ -2132,6 +2233,7 @@ def advance(
             p_beta,
             p_mus,
             p_mur,
+            roll_model,
             mass,
             dt,
             b_i,
@@ -2358,9 +2460,8 @@ def transfer_rows(old_ptr, old_key, old_hist, new_ptr, new_key, new_hist, old_ro
             while a < a1 and old_key[a] < key:
                 a += 1
             if a < a1 and old_key[a] == key:
-                new_hist[k, 0] = old_hist[a, 0]
-                new_hist[k, 1] = old_hist[a, 1]
-                new_hist[k, 2] = old_hist[a, 2]
+                for c in range(new_hist.shape[1]):
+                    new_hist[k, c] = old_hist[a, c]
 
 
 @njit(cache=True)

@@ -32,6 +32,21 @@ log = logging.getLogger(__name__)
 
 _I64 = np.int64
 
+#: rolling-resistance models (index = the kernels' ``roll_model`` code): "cdt", EDEM's constant
+#: directional torque; "epsd", the elastic–plastic spring (Ai et al. 2011, model C) with the
+#: same torque limit. See docs/engine.md, "Rolling resistance".
+ROLLING_MODELS = ("cdt", "epsd")
+#: columns of the per-contact history: tangential spring displacement (0-2, m) and the rolling
+#: spring's moment on the first body (3-5, N m; EPSD only)
+HIST_COLUMNS = 6
+
+
+def _history_columns(h: np.ndarray) -> np.ndarray:
+    """A saved contact history with HIST_COLUMNS columns (older checkpoints stored three)."""
+    out = np.zeros((h.shape[0], HIST_COLUMNS))
+    out[:, : h.shape[1]] = h
+    return out
+
 
 @dataclass
 class BondView:
@@ -111,6 +126,9 @@ class Simulation:
     threads: Numba threads for the kernels; None = all of ``numba.get_num_threads()`` for
         1000 spheres or more, else 1 (thread start-up costs more than it saves on small
         systems). Results do not depend on it.
+    rolling_model: "epsd" (default; elastic–plastic spring–dashpot rolling resistance, Ai et al.
+        2011 model C, without the dashpot) or "cdt" (EDEM's constant directional torque).
+        Both limit the rolling torque to μ_r F_n R; see docs/engine.md, "Rolling resistance".
     """
 
     def __init__(
@@ -129,6 +147,7 @@ class Simulation:
         max_speed: float = 100.0,
         time: float = 0.0,
         threads: int | None = None,
+        rolling_model: str = "epsd",
     ) -> None:
         if not isinstance(state, ParticleState):
             raise ParameterError("state", state, "a ParticleState (ParticleState.create)")
@@ -162,6 +181,12 @@ class Simulation:
         )
         self._check_pairs()
         self._tables = _pair_tables(materials)
+        if rolling_model not in ROLLING_MODELS:
+            raise ParameterError(
+                "rolling_model", rolling_model, "one of " + ", ".join(map(repr, ROLLING_MODELS))
+            )
+        self.rolling_model = rolling_model
+        self._roll_model = ROLLING_MODELS.index(rolling_model)
         g = np.asarray(gravity, dtype=np.float64).reshape(-1)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ParameterError("gravity", gravity, "three finite numbers (m/s²)")
@@ -385,13 +410,13 @@ class Simulation:
         n = self.state.n
         self._c_ptr = np.zeros(n + 1, _I64)
         self._c_j = np.zeros(0, _I64)
-        self._c_hist = np.zeros((0, 3))
+        self._c_hist = np.zeros((0, HIST_COLUMNS))
 
     def _wall_rows_empty(self) -> None:
         self._w_rows = np.zeros(0, _I64)
         self._w_ptr = np.zeros(1, _I64)
         self._w_tri = np.zeros(0, _I64)
-        self._w_hist = np.zeros((0, 3))
+        self._w_hist = np.zeros((0, HIST_COLUMNS))
         self._w_rowof = -np.ones(self.state.n, _I64)
 
     # ------------------------------------------------------------------ neighbour lists
@@ -405,7 +430,7 @@ class Simulation:
         st = self.state
         n = st.n
         ptr, cj = K.find_pairs(st.positions, st.radius, self.skin)
-        hist = np.zeros((len(cj), 3))
+        hist = np.zeros((len(cj), HIST_COLUMNS))
         K.transfer_rows(
             self._c_ptr, self._c_j, self._c_hist, ptr, cj, hist, np.arange(n, dtype=_I64)
         )
@@ -427,7 +452,7 @@ class Simulation:
             )
             rows = np.flatnonzero(count).astype(_I64)
             w_ptr = np.concatenate([wptr[rows], wptr[n:]]).astype(_I64)
-            whist = np.zeros((len(wtri), 3))
+            whist = np.zeros((len(wtri), HIST_COLUMNS))
             old_row_of_new = self._w_rowof[rows].copy()
             K.transfer_rows(
                 self._w_ptr, self._w_tri, self._w_hist, w_ptr, wtri, whist, old_row_of_new
@@ -545,6 +570,7 @@ class Simulation:
             beta,
             mus,
             mur,
+            self._roll_model,
             st.mass,
             0.0,
         )
@@ -618,6 +644,7 @@ class Simulation:
                 beta,
                 mus,
                 mur,
+                self._roll_model,
                 0.0,
             )
         K.sum_wall_rows(self._w_fm, self._w_tm, self._mesh_f, self._mesh_t)
@@ -710,6 +737,7 @@ class Simulation:
             beta,
             mus,
             mur,
+            self._roll_model,
             self._b_i,
             self._b_j,
             self._b_intact,
@@ -911,7 +939,8 @@ class Simulation:
                 es = estar[self._mat[i2], self._mat[j2]]
                 gs = gstar[self._mat[i2], self._mat[j2]]
                 e += float(np.sum(8.0 / 15.0 * es * np.sqrt(rs) * dl**2.5))
-                h2 = np.einsum("ij,ij->i", self._c_hist[on], self._c_hist[on])
+                ht = self._c_hist[on, :3]  # tangential displacement (rolling springs: not counted)
+                h2 = np.einsum("ij,ij->i", ht, ht)
                 e += float(np.sum(0.5 * 8.0 * gs * np.sqrt(rs * dl) * h2))
         e -= float(np.sum(st.mass * (st.positions @ self.gravity)))
         return e
@@ -962,6 +991,7 @@ class Simulation:
             c_ptr=self._c_ptr,
             c_j=self._c_j,
             c_hist=self._c_hist,
+            rolling_model=np.array(self.rolling_model),
             x_build=self._x_build,
             b_i=self._b_i,
             b_j=self._b_j,
@@ -1056,6 +1086,8 @@ class Simulation:
             max_speed=float(sc[8]),
             domain=(z["domain_lo"], z["domain_hi"]),
             time=float(sc[3]),
+            # checkpoints written before the EPSD model existed ran constant directional torque
+            rolling_model=str(z["rolling_model"]) if "rolling_model" in z else "cdt",
         )
         kw.update(overrides)
         sim = cls(state, materials, walls=walls, bonds=bonds, bond_formation_time=None, **kw)
@@ -1101,7 +1133,8 @@ class Simulation:
             sim._t_origin = float(sc[3])
         sim.time = float(sc[3])
         # contact lists and history exactly as saved
-        sim._c_ptr, sim._c_j, sim._c_hist = z["c_ptr"], z["c_j"], z["c_hist"].copy()
+        sim._c_ptr, sim._c_j = z["c_ptr"], z["c_j"]
+        sim._c_hist = _history_columns(z["c_hist"])
         sim._c_act = z["c_act"].copy()
         sim._c_out = z["c_out"].copy()
         sim._ct_ptr, sim._ct_k = K.transpose_pairs(sim._c_ptr, sim._c_j, state.n)
@@ -1112,7 +1145,7 @@ class Simulation:
         ]
         if same and sim.walls:
             sim._w_rows, sim._w_ptr, sim._w_tri = z["w_rows"], z["w_ptr"], z["w_tri"]
-            sim._w_hist = z["w_hist"].copy()
+            sim._w_hist = _history_columns(z["w_hist"])
             sim._w_act = z["w_act"].copy()
             sim._w_fp, sim._w_tp = z["w_fp"].copy(), z["w_tp"].copy()
             sim._w_fm, sim._w_tm = z["w_fm"].copy(), z["w_tm"].copy()

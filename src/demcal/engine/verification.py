@@ -69,6 +69,7 @@ def _result(
 
 
 def _table(e: float, mu_s: float, mu_r: float, steel: bool = False) -> MaterialTable:
+    """FTB (and steel) with one interaction (e, μ_s, μ_r) for every pair."""
     mats = [FTB, STEEL] if steel else [FTB]
     inter = {("FTB", "FTB"): Interaction(e, mu_s, mu_r)}
     if steel:
@@ -215,14 +216,18 @@ def _slope_accel(
     return 2.0 * c[0]
 
 
-def _sphere_on_incline(theta: float, mu_s: float) -> tuple[Simulation, float]:
-    table = _table(0.5, mu_s, 0.0, steel=True)
+def _sphere_on_incline(
+    theta: float, mu_s: float, mu_r: float = 0.0, rolling_model: str = "epsd"
+) -> tuple[Simulation, float]:
+    table = _table(0.5, mu_s, mu_r, steel=True)
     m = FTB.density * 4.0 / 3.0 * math.pi * R**3
     es = _estar(FTB, STEEL)
     dl = _rest_offset(m, es, R, m * G * math.cos(theta))
     nrm = np.array([-math.sin(theta), 0.0, math.cos(theta)])
     st = ParticleState.create([nrm * (R - dl)], R, materials=table)
-    sim = Simulation(st, table, walls=[_incline(theta)], gravity=(0, 0, -G))
+    sim = Simulation(
+        st, table, walls=[_incline(theta)], gravity=(0, 0, -G), rolling_model=rolling_model
+    )
     return sim, m
 
 
@@ -315,9 +320,47 @@ def case_incline_clump() -> list[CaseResult]:
 
 
 def case_rolling_friction() -> list[CaseResult]:
-    """Sphere rolling on a steel plane with μ_r = 0.1 (EDEM constant directional torque
-    μ_r F_n R): m a = F, I dω/dt = −μ_r m g R − F R with a = R dω/dt gives the deceleration
-    a = 5/7 μ_r g."""
+    """Sphere rolling on a steel plane with μ_r = 0.1, both rolling models (the EPSD spring
+    saturates at the constant directional torque μ_r F_n R once rolling): m a = F,
+    I dω/dt = −μ_r m g R − F R with a = R dω/dt gives the deceleration a = 5/7 μ_r g."""
+    return [_rolling_deceleration(model) for model in ("epsd", "cdt")]
+
+
+def case_rolling_incline() -> list[CaseResult]:
+    """Sphere on a steel incline with rolling friction μ_r = 0.2 (EPSD model), μ_s = 0.9 (no
+    slip). The rolling torque can hold the sphere while the friction force's moment
+    m g sin θ R is below μ_r m g cos θ R, i.e. tan θ <= μ_r (the paper's rolling-friction
+    test, Eq. 4): at 8° (tan = 0.141) it stays at rest; at 20° (tan = 0.364) it rolls with
+    (m + I/R²) a = m g (sin θ − μ_r cos θ), a = 5/7 g (sin θ − μ_r cos θ)."""
+    mu_r = 0.2
+    th = math.radians(8.0)
+    sim, _ = _sphere_on_incline(th, 0.9, mu_r)
+    a_rest = _slope_accel(sim, th, 0.005, 0.05)
+    th2 = math.radians(20.0)
+    sim, _ = _sphere_on_incline(th2, 0.9, mu_r)
+    a_roll = _slope_accel(sim, th2, 0.005, 0.05)
+    return [
+        _result(
+            "rolling_incline",
+            "acceleration at 8 deg / (g sin 8 deg)",
+            0.0,
+            a_rest / (G * math.sin(th)),
+            0.01,
+            "tan(theta) <= mu_r: held at rest by the rolling torque (absolute error)",
+            absolute=True,
+        ),
+        _result(
+            "rolling_incline",
+            "acceleration at 20 deg (m/s^2)",
+            5.0 / 7.0 * G * (math.sin(th2) - mu_r * math.cos(th2)),
+            a_roll,
+            0.02,
+            "a = 5/7 g (sin(theta) - mu_r cos(theta)), mu_r = 0.2",
+        ),
+    ]
+
+
+def _rolling_deceleration(model: str) -> CaseResult:
     mu_r = 0.1
     table = _table(0.5, 0.5, mu_r, steel=True)
     m = FTB.density * 4.0 / 3.0 * math.pi * R**3
@@ -332,7 +375,7 @@ def case_rolling_friction() -> list[CaseResult]:
         angular_velocities=[[0, v0 / (R - dl), 0]],
     )
     plane = TriangleMesh.rectangle((0, 0, 0), (0, 0, 1), (0.2, 0.2), "steel", name="plane")
-    sim = Simulation(st, table, walls=[plane], gravity=(0, 0, -G))
+    sim = Simulation(st, table, walls=[plane], gravity=(0, 0, -G), rolling_model=model)
     ts, vs = [], []
     t_stop = v0 / (5.0 / 7.0 * mu_r * G)
 
@@ -343,16 +386,14 @@ def case_rolling_friction() -> list[CaseResult]:
     sim.run(until=0.8 * t_stop, callback=cb, callback_interval=0.8 * t_stop / 200)
     sel = np.asarray(ts) > 0.1 * t_stop
     slope = np.polyfit(np.asarray(ts)[sel], np.asarray(vs)[sel], 1)[0]
-    return [
-        _result(
-            "rolling_friction",
-            "deceleration (m/s^2)",
-            5.0 / 7.0 * mu_r * G,
-            -slope,
-            0.05,
-            "a = 5/7 mu_r g (constant directional torque mu_r F_n R, no slip)",
-        )
-    ]
+    return _result(
+        "rolling_friction",
+        f"deceleration (m/s^2), {model}",
+        5.0 / 7.0 * mu_r * G,
+        -slope,
+        0.05,
+        "a = 5/7 mu_r g (rolling torque mu_r F_n R, no slip)",
+    )
 
 
 # -------------------------------------------------------------------------------- bonds
@@ -680,6 +721,7 @@ CASES: dict[str, Callable[[], list[CaseResult]]] = {
     "incline_slide": case_incline_slide,
     "incline_clump": case_incline_clump,
     "rolling_friction": case_rolling_friction,
+    "rolling_incline": case_rolling_incline,
     "bond_axial": case_bond_axial,
     "bond_shear": case_bond_shear,
     "bond_break_tension": case_bond_break_tension,

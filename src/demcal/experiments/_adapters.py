@@ -254,6 +254,7 @@ def new_simulation(
         dt=cfg.simulation.dt_s,
         dt_fraction=cfg.simulation.dt_fraction,
         local_damping=cfg.test.settling_local_damping,
+        rolling_model=cfg.simulation.rolling_model,
     )
     if t_bond <= 0:
         sim.form_bonds(np.asarray(spec.bonds, dtype=np.int64))

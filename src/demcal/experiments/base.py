@@ -358,6 +358,7 @@ class VirtualTest(ABC):
             "bond_formation_time_s": cfg.test.bond_formation_time_s,
             "dt_s": cfg.simulation.dt_s,
             "dt_fraction": cfg.simulation.dt_fraction,
+            "rolling_model": cfg.simulation.rolling_model,
             "kind": self.kind,
         }
         return _hash_json(parts)[:32]

@@ -10,9 +10,12 @@ log errors, and evaluate, for every ``<img>``, whether it decoded (``complete`` 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
+import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -70,19 +73,24 @@ def check_page(path: str | Path, timeout_s: float = 60.0) -> PageCheck:
     if exe is None:
         raise BrowserUnavailable("no chromium executable (apt-get install chromium)")
     url = Path(path).resolve().as_uri()
-    with tempfile.TemporaryDirectory(prefix="demcal-chromium-") as prof:
+    # Chromium's helper processes may still write to the profile after the browser exits:
+    # they share its process group, which is killed as a whole; a file they leave behind must
+    # not turn a finished check into an error (ignore_cleanup_errors).
+    with tempfile.TemporaryDirectory(prefix="demcal-chromium-", ignore_cleanup_errors=True) as prof:
         proc = subprocess.Popen(
             [exe, *FLAGS, f"--user-data-dir={prof}", "about:blank"],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,
+            start_new_session=True,
         )
         try:
             port = _devtools_port(proc, timeout_s)
             ws_url = _page_ws(port, timeout_s)
             return asyncio.run(_drive(ws_url, url, timeout_s))
         finally:
-            proc.kill()
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
 
 
