@@ -66,7 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--preset", default="full")
     ap.add_argument("--all", action="store_true", help="also arc, oblique and compression")
-    ap.add_argument("--blades", default="flat", help="comma-separated blades (flat,arc,oblique)")
+    ap.add_argument(
+        "--blades", default="flat", help='comma-separated blades (flat,arc,oblique; "" for none)'
+    )
     ap.add_argument("--compression", action="store_true")
     ap.add_argument("--speed-factor", type=float, help="override the preset's speed factor")
     ap.add_argument("--dt-fraction", type=float, nargs="*", help="time-step study")
@@ -104,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         rc.slow.save(out / f"rate_x{rc.factor / 2:g}")
         return 0
 
-    blades = ["flat", "arc", "oblique"] if args.all else args.blades.split(",")
+    blades = ["flat", "arc", "oblique"] if args.all else [b for b in args.blades.split(",") if b]
     fractions = args.dt_fraction or [None]
     for f in fractions:
         for b in blades:

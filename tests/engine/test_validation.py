@@ -86,6 +86,34 @@ def test_user_dt_above_stable_limit_is_refused():
     assert sim.dt_rayleigh == pytest.approx(tr, rel=1e-12)
 
 
+def test_rayleigh_cap_of_the_automatic_step(tmp_path):
+    """max_rayleigh_fraction caps dt at that fraction of T_R (the contact-damping limit), acts
+    only when it is the smaller, survives a checkpoint, and refuses values outside (0, 1]."""
+    t = table()
+    free = ParticleState.create([[0, 0, 0], [5e-3, 0, 0]], 1e-3, materials=t)
+    sim = Simulation(free, t, dt_fraction=0.5, max_rayleigh_fraction=0.12)
+    assert sim.dt == pytest.approx(0.12 * sim.dt_rayleigh, rel=1e-12)
+    assert Simulation(free, t, dt_fraction=0.1, max_rayleigh_fraction=0.12).dt == pytest.approx(
+        0.1 * sim.dt_rayleigh, rel=1e-12
+    )
+    sim.checkpoint(tmp_path / "c.npz")
+    back = Simulation.restore(tmp_path / "c.npz", t, dt_fraction=0.5)
+    assert back.max_rayleigh_fraction == 0.12
+    assert back.dt == pytest.approx(0.12 * sim.dt_rayleigh, rel=1e-12)
+    for bad in (0.0, 1.5):
+        with pytest.raises(ParameterError) as e:
+            Simulation(free, t, max_rayleigh_fraction=bad)
+        assert "max_rayleigh_fraction" in _msg(e)
+
+
+def test_unknown_rolling_model_is_refused():
+    t = table()
+    st = ParticleState.create([[0, 0, 0]], 1e-3, materials=t)
+    with pytest.raises(ParameterError) as e:
+        Simulation(st, t, rolling_model="rvd")
+    assert "rolling_model" in _msg(e) and "epsd" in _msg(e)
+
+
 def test_divergence_message_names_step_and_limit():
     t = table()
     st = ParticleState.create([[0, 0, 0]], 1e-3, materials=t, velocities=[[500.0, 0, 0]])

@@ -126,6 +126,10 @@ class Simulation:
     threads: Numba threads for the kernels; None = all of ``numba.get_num_threads()`` for
         1000 spheres or more, else 1 (thread start-up costs more than it saves on small
         systems). Results do not depend on it.
+    max_rayleigh_fraction: if set, the automatic step is also at most this fraction of the
+        Rayleigh step. Contacts with EDEM damping, whose tangential mode is coupled to the
+        spheres' rotation, go unstable near 0.2 T_R in bonded specimens although the bond limit
+        allows more (measured; docs/engine.md, "Time step"); the virtual tests set 0.12.
     rolling_model: "epsd" (default; elastic–plastic spring–dashpot rolling resistance, Ai et al.
         2011 model C, without the dashpot) or "cdt" (EDEM's constant directional torque).
         Both limit the rolling torque to μ_r F_n R; see docs/engine.md, "Rolling resistance".
@@ -148,6 +152,7 @@ class Simulation:
         time: float = 0.0,
         threads: int | None = None,
         rolling_model: str = "epsd",
+        max_rayleigh_fraction: float | None = None,
     ) -> None:
         if not isinstance(state, ParticleState):
             raise ParameterError("state", state, "a ParticleState (ParticleState.create)")
@@ -194,6 +199,13 @@ class Simulation:
         if not (0.0 < float(dt_fraction) <= 1.0):
             raise ParameterError("dt_fraction", dt_fraction, "0 < dt_fraction <= 1")
         self.dt_fraction = float(dt_fraction)
+        if max_rayleigh_fraction is not None and not (0.0 < float(max_rayleigh_fraction) <= 1.0):
+            raise ParameterError(
+                "max_rayleigh_fraction", max_rayleigh_fraction, "0 < max_rayleigh_fraction <= 1"
+            )
+        self.max_rayleigh_fraction = (
+            None if max_rayleigh_fraction is None else float(max_rayleigh_fraction)
+        )
         if not (0.0 <= float(local_damping) < 1.0):
             raise ParameterError("local_damping", local_damping, "0 <= local_damping < 1")
         self.local_damping = float(local_damping)
@@ -398,6 +410,8 @@ class Simulation:
             new_dt = self._user_dt
         else:
             new_dt = self.dt_fraction * limit
+            if self.max_rayleigh_fraction is not None:
+                new_dt = min(new_dt, self.max_rayleigh_fraction * self.dt_rayleigh)
         if new_dt != self.dt:
             # keep time exact: t = t_origin + (step - step_origin) dt
             self._t_origin = self.time
@@ -992,6 +1006,9 @@ class Simulation:
             c_j=self._c_j,
             c_hist=self._c_hist,
             rolling_model=np.array(self.rolling_model),
+            max_rayleigh_fraction=np.array(
+                np.nan if self.max_rayleigh_fraction is None else self.max_rayleigh_fraction
+            ),
             x_build=self._x_build,
             b_i=self._b_i,
             b_j=self._b_j,
@@ -1088,6 +1105,11 @@ class Simulation:
             time=float(sc[3]),
             # checkpoints written before the EPSD model existed ran constant directional torque
             rolling_model=str(z["rolling_model"]) if "rolling_model" in z else "cdt",
+            max_rayleigh_fraction=(
+                None
+                if "max_rayleigh_fraction" not in z or np.isnan(z["max_rayleigh_fraction"])
+                else float(z["max_rayleigh_fraction"])
+            ),
         )
         kw.update(overrides)
         sim = cls(state, materials, walls=walls, bonds=bonds, bond_formation_time=None, **kw)

@@ -253,6 +253,7 @@ def new_simulation(
         gravity=gravity,
         dt=cfg.simulation.dt_s,
         dt_fraction=cfg.simulation.dt_fraction,
+        max_rayleigh_fraction=cfg.simulation.max_rayleigh_fraction,
         local_damping=cfg.test.settling_local_damping,
         rolling_model=cfg.simulation.rolling_model,
     )

@@ -359,6 +359,7 @@ class VirtualTest(ABC):
             "dt_s": cfg.simulation.dt_s,
             "dt_fraction": cfg.simulation.dt_fraction,
             "rolling_model": cfg.simulation.rolling_model,
+            "max_rayleigh_fraction": cfg.simulation.max_rayleigh_fraction,
             "kind": self.kind,
         }
         return _hash_json(parts)[:32]
