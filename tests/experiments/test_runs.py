@@ -161,3 +161,27 @@ def test_density_scaling_keeps_the_weight_and_doubles_the_step_at_f4(runs):
     w0 = base.parameters["settling"]["weight_N"]
     assert scaled.parameters["settling"]["weight_N"] == pytest.approx(w0, rel=1e-12)
     assert scaled.parameters["density_factor"] == 4.0
+
+
+def test_engine_gets_the_specimen_in_spatial_order_with_the_same_bonds(small_cfg):
+    """new_simulation lays the spheres out in Morton order; the spheres and the bonded pairs
+    (as pairs of positions) are exactly the specimen's."""
+    from demcal.experiments import _adapters as ad
+    from demcal.experiments.shear import ShearTest
+
+    test = ShearTest(small_cfg)
+    spec, scale = test.specimen()
+    table = ad.material_table(small_cfg)
+    sim = ad.new_simulation(
+        small_cfg, spec, table, [], ad.bond_parameters(small_cfg, scale), (0.0, 0.0, -9.81)
+    )
+    x0 = np.asarray(spec.positions)
+    x1 = sim.state.positions
+
+    def pair_set(x, pairs):
+        return {tuple(sorted((tuple(x[i]), tuple(x[j])))) for i, j in pairs}
+
+    assert sorted(map(tuple, x1)) == sorted(map(tuple, x0))
+    assert not np.array_equal(x1, x0)  # the order did change (the packing's is random)
+    bonds1 = sim.bonds.pairs
+    assert pair_set(x1, bonds1) == pair_set(x0, np.asarray(spec.bonds))

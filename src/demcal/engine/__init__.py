@@ -14,6 +14,7 @@ import os
 # the user chose otherwise. Must be set before the OpenMP runtime starts.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+from demcal.engine.layout import spatial_order  # noqa: E402
 from demcal.engine.recorders import Recorder  # noqa: E402
 from demcal.engine.simulation import BondView, Simulation  # noqa: E402
 from demcal.engine.state import ParticleState  # noqa: E402
@@ -29,4 +30,5 @@ __all__ = [
     "TriangleMesh",
     "bond_time_step",
     "rayleigh_time_step",
+    "spatial_order",
 ]

@@ -233,13 +233,24 @@ def probe_trimesh(cfg: ExperimentConfig) -> Any:
 def new_simulation(
     cfg: ExperimentConfig, spec: Any, table: Any, walls: list[Any], bonds: Any, gravity: tuple
 ) -> Any:
-    """A Simulation of the specimen on the walls, bonds installed or scheduled."""
-    from demcal.engine import ParticleState, Simulation
+    """A Simulation of the specimen on the walls, bonds installed or scheduled.
 
+    The spheres enter the engine in spatial (Morton) order, bonds renumbered accordingly: the
+    same specimen, laid out for the caches (``demcal.engine.spatial_order``); every later
+    record (checkpoints, snapshots, broken bonds) uses that order.
+    """
+    from demcal.engine import ParticleState, Simulation, spatial_order
+
+    radius = np.asarray(spec.radius, dtype=np.float64)
+    perm = spatial_order(spec.positions, 2.0 * float(np.mean(radius)))
+    inv = np.empty_like(perm)
+    inv[perm] = np.arange(len(perm), dtype=np.int64)
     state = ParticleState.create(
-        spec.positions,
-        spec.radius,
-        contact_radius=spec.contact_radius,
+        np.asarray(spec.positions, dtype=np.float64)[perm],
+        radius[perm],
+        contact_radius=np.broadcast_to(
+            np.asarray(spec.contact_radius, dtype=np.float64), radius.shape
+        )[perm],
         material=cfg.specimen.material,
         materials=table,
     )
@@ -258,7 +269,7 @@ def new_simulation(
         rolling_model=cfg.simulation.rolling_model,
     )
     if t_bond <= 0:
-        sim.form_bonds(np.asarray(spec.bonds, dtype=np.int64))
+        sim.form_bonds(inv[np.asarray(spec.bonds, dtype=np.int64)])
     return sim
 
 

@@ -361,6 +361,7 @@ class VirtualTest(ABC):
             "rolling_model": cfg.simulation.rolling_model,
             "max_rayleigh_fraction": cfg.simulation.max_rayleigh_fraction,
             "kind": self.kind,
+            "layout": "morton",
         }
         return _hash_json(parts)[:32]
 
