@@ -229,7 +229,7 @@ class SimulationSection(_Strict):
     elastic–plastic rolling spring) or ``"cdt"`` (EDEM's constant directional torque); both
     limit the torque to μ_r F_n R (docs/engine.md, "Rolling resistance").
     ``max_rayleigh_fraction`` caps the automatic step at that fraction of the Rayleigh step
-    (default 0.12; ``None``: no cap): with a large ``dt_fraction`` of the bond limit, damped
+    (default 0.14; ``None``: no cap): with a large ``dt_fraction`` of the bond limit, damped
     contacts would otherwise set the stability limit (docs/engine.md, "Time step").
     """
 
@@ -246,7 +246,7 @@ class SimulationSection(_Strict):
     threads: int | None = Field(default=None, ge=1)
     local_damping: float = Field(default=0.0, ge=0.0, lt=1.0)
     rolling_model: Literal["epsd", "cdt"] = "epsd"
-    max_rayleigh_fraction: float | None = Field(default=0.12, gt=0.0, le=1.0)
+    max_rayleigh_fraction: float | None = Field(default=0.14, gt=0.0, le=1.0)
 
 
 # --------------------------------------------------------------------------- SI view

@@ -129,7 +129,7 @@ class Simulation:
     max_rayleigh_fraction: if set, the automatic step is also at most this fraction of the
         Rayleigh step. Contacts with EDEM damping, whose tangential mode is coupled to the
         spheres' rotation, go unstable near 0.2 T_R in bonded specimens although the bond limit
-        allows more (measured; docs/engine.md, "Time step"); the virtual tests set 0.12.
+        allows more (measured; docs/engine.md, "Time step"); the virtual tests set 0.14.
     rolling_model: "epsd" (default; elastic–plastic spring–dashpot rolling resistance, Ai et al.
         2011 model C, without the dashpot) or "cdt" (EDEM's constant directional torque).
         Both limit the rolling torque to μ_r F_n R; see docs/engine.md, "Rolling resistance".
