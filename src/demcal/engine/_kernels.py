@@ -58,6 +58,26 @@ def _cross(ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True, inline="always")
+def _into_plane(hx, hy, hz, nx, ny, nz):
+    """The stored contact vector h turned into the plane normal to the unit n: its normal
+    component removed and the rest rescaled to |h| (zero stays zero; a vector along n becomes
+    what is left of it, ≈ 0)."""
+    h2 = hx * hx + hy * hy + hz * hz
+    if h2 > 0.0:
+        hn = hx * nx + hy * ny + hz * nz
+        hx -= hn * nx
+        hy -= hn * ny
+        hz -= hn * nz
+        p2 = hx * hx + hy * hy + hz * hz
+        if p2 > 0.0:
+            s = math.sqrt(h2 / p2)
+            hx *= s
+            hy *= s
+            hz *= s
+    return hx, hy, hz
+
+
+@njit(cache=True, inline="always")
 def hertz_mindlin(
     nx, ny, nz, delta, vx, vy, vz, hist, k, estar, gstar, rstar, mstar, beta, mus, dt
 ):
@@ -80,21 +100,7 @@ def hertz_mindlin(
     vty = vy - vn * ny
     vtz = vz - vn * nz
     # rotate the stored tangential displacement into the current tangent plane
-    hx = hist[k, 0]
-    hy = hist[k, 1]
-    hz = hist[k, 2]
-    h2 = hx * hx + hy * hy + hz * hz
-    if h2 > 0.0:
-        hn = hx * nx + hy * ny + hz * nz
-        hx -= hn * nx
-        hy -= hn * ny
-        hz -= hn * nz
-        p2 = hx * hx + hy * hy + hz * hz
-        if p2 > 0.0:
-            s = math.sqrt(h2 / p2)
-            hx *= s
-            hy *= s
-            hz *= s
+    hx, hy, hz = _into_plane(hist[k, 0], hist[k, 1], hist[k, 2], nx, ny, nz)
     hx += vtx * dt
     hy += vty * dt
     hz += vtz * dt
@@ -143,21 +149,7 @@ def _rolling_spring(hist, k, wx, wy, wz, nx, ny, nz, kr, cap, dt):
     torque). k_r = 2.25 k_n μ_r² R_r² with k_n the Hertz normal stiffness (Iwashita & Oda 1998).
     Returns the moment on the first body; the second gets −M.
     """
-    mx = hist[k, 3]
-    my = hist[k, 4]
-    mz = hist[k, 5]
-    m2 = mx * mx + my * my + mz * mz
-    if m2 > 0.0:
-        mn = mx * nx + my * ny + mz * nz
-        mx -= mn * nx
-        my -= mn * ny
-        mz -= mn * nz
-        p2 = mx * mx + my * my + mz * mz
-        if p2 > 0.0:
-            s = math.sqrt(m2 / p2)
-            mx *= s
-            my *= s
-            mz *= s
+    mx, my, mz = _into_plane(hist[k, 3], hist[k, 4], hist[k, 5], nx, ny, nz)
     wn = wx * nx + wy * ny + wz * nz
     kdt = kr * dt
     mx -= kdt * (wx - wn * nx)
