@@ -131,6 +131,8 @@ class BondsSection(_Strict):
     lattice of spacing L has modulus ~ S·πR_B²/L, which is then unchanged; the strengths σ_c, τ_c
     are stresses and stay as given). ``"absolute"`` (default) uses the values as written.
     ``contact_radius_mm`` omitted means: keep the specimen's own contact radius and bonds.
+    ``break_on_separation = true`` also breaks a bond once its contact spheres stop overlapping
+    (an option to test an EDEM hypothesis; docs/engine.md).
     """
 
     contact_radius_mm: float | None = Field(default=None, gt=0.0)
@@ -140,6 +142,7 @@ class BondsSection(_Strict):
     critical_shear_stress_Pa: float = Field(gt=0.0)
     bond_radius_mm: float = Field(gt=0.0)
     bond_damping_ratio: float = Field(default=0.0, ge=0.0, le=1.0)
+    break_on_separation: bool = False
     scaling: Literal["absolute", "particle_radius"] = "absolute"
     reference_particle_radius_mm: float = Field(default=1.0, gt=0.0)
 

@@ -273,6 +273,9 @@ class BondParameters:
     damping_ratio: optional bond damping ζ >= 0 (0 = EDEM's undamped bond, the default): a
         dashpot −2 ζ √(k m*) v on each of the four bond springs (k = S_n A, S_t A, S_t J,
         S_n J/2 with m* the reduced mass or moment of inertia); see docs/engine.md.
+    break_on_separation: also break a bond when its spheres' centres are farther apart than the
+        sum of their contact radii, i.e. when the contact spheres stop overlapping (off by
+        default; whether EDEM does this is not documented — an option to test, docs/engine.md).
     """
 
     normal_stiffness: float
@@ -281,6 +284,7 @@ class BondParameters:
     critical_shear_stress: float
     radius: float
     damping_ratio: float = 0.0
+    break_on_separation: bool = False
 
     def __post_init__(self) -> None:
         for field in (
@@ -297,6 +301,9 @@ class BondParameters:
         if z < 0.0:
             raise ParameterError("damping_ratio", self.damping_ratio, "damping_ratio >= 0")
         object.__setattr__(self, "damping_ratio", z)
+        if self.break_on_separation not in (True, False):
+            raise ParameterError("break_on_separation", self.break_on_separation, "True or False")
+        object.__setattr__(self, "break_on_separation", bool(self.break_on_separation))
 
     @property
     def area(self) -> float:

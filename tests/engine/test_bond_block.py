@@ -26,6 +26,8 @@ def _bond_system(seed: int = 7, n: int = 60, nb: int = 300):
     b_i, b_j = b_i[order].astype(np.int64), b_j[order].astype(np.int64)
     ln = np.linalg.norm(x[b_j] - x[b_i], axis=1)
     b_len0 = ln * rng.uniform(0.95, 1.05, nb)
+    b_lmax = np.full(nb, np.inf)
+    b_lmax[3::11] = 0.99 * ln[3::11]  # break_on_separation: these separate in this step
     b_intact = np.ones(nb, dtype=np.bool_)
     b_intact[::17] = False  # broken before this step
     b_ft = rng.normal(0.0, 1e-3, (nb, 3))
@@ -37,7 +39,7 @@ def _bond_system(seed: int = 7, n: int = 60, nb: int = 300):
     w[3] = (4.0e4, -3.0e4, 2.0e4)  # |θ| = |ω·n| dt / 2 > 1e-2: the exact (cos, sin) path
     arrays = dict(
         x=x, v=v, w=w, r=r, mass=mass, inertia=inertia, fixed=fixed, b_i=b_i, b_j=b_j,
-        b_intact=b_intact, b_len0=b_len0, b_fn=b_fn, b_ft=b_ft, b_mn=b_mn, b_mt=b_mt,
+        b_intact=b_intact, b_len0=b_len0, b_lmax=b_lmax, b_fn=b_fn, b_ft=b_ft, b_mn=b_mn, b_mt=b_mt,
         b_break_t=np.full(nb, np.nan), b_break_x=np.full((nb, 3), np.nan),
         b_out=np.zeros((nb, 9)),
     )  # fmt: skip
@@ -66,6 +68,10 @@ def test_blocked_bonds_match_scalar_loop():
         # the test system exercises every path: broken before, breaking now, intact
         broke_now = arrays["b_intact"] & ~ref["b_intact"]
         assert broke_now.sum() > 5 and ref["b_intact"].sum() > nb // 2
+        # every bond stretched past its separation limit broke (and the same in both paths)
+        sep = np.zeros(nb, dtype=bool)
+        sep[3::11] = True
+        assert not np.any(ref["b_intact"][sep]) and np.any(arrays["b_intact"][sep])
         np.testing.assert_array_equal(new["b_intact"], ref["b_intact"])
         np.testing.assert_array_equal(new["b_break_t"], ref["b_break_t"])
         np.testing.assert_allclose(new["b_break_x"], ref["b_break_x"], rtol=0, atol=1e-15)

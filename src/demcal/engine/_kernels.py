@@ -409,6 +409,7 @@ def bond_forces(
     b_j,
     b_intact,
     b_len0,
+    b_lmax,
     b_fn,
     b_ft,
     b_mn,
@@ -452,6 +453,7 @@ def bond_forces(
         b_j,
         b_intact,
         b_len0,
+        b_lmax,
         b_fn,
         b_ft,
         b_mn,
@@ -912,6 +914,7 @@ def _bonds_range(
     b_j,
     b_intact,
     b_len0,
+    b_lmax,
     b_fn,
     b_ft,
     b_mn,
@@ -1020,7 +1023,7 @@ def _bonds_range(
         # |F_t|/A > tau_c - c_twist |M_n|
         rs = sigma_c + fn * inv_a
         rt = tau_c - abs(mn) * c_twist
-        broken = rs < 0.0 or rt < 0.0
+        broken = rs < 0.0 or rt < 0.0 or ln > b_lmax[b]
         if not broken:
             mt2 = (mtx * mtx + mty * mty + mtz * mtz) * (c_bend * c_bend)
             ft2 = (ftx * ftx + fty * fty + ftz * ftz) * (inv_a * inv_a)
@@ -1153,7 +1156,8 @@ def _bond_block_math(n, G, O, kn, ksdt, ktdt, kbdt, inv_a, c_bend, c_twist, sigm
         mt2 = (mtx * mtx + mty * mty + mtz * mtz) * (c_bend * c_bend)
         ft2 = (ftx * ftx + fty * fty + ftz * ftz) * (inv_a * inv_a)
         ok = (
-            (abs(theta) < 1e-2)
+            (ln <= G[25 * BLOCK_STRIDE + t])
+            & (abs(theta) < 1e-2)
             & (rf < 1e-4)
             & (rm < 1e-4)
             & (rs >= 0.0)
@@ -1214,6 +1218,7 @@ def _bonds_blocked(
     b_j,
     b_intact,
     b_len0,
+    b_lmax,
     b_fn,
     b_ft,
     b_mn,
@@ -1281,6 +1286,7 @@ def _bonds_blocked(
                 G[18 * BLOCK_STRIDE + n] = b_mt[b, 0]
                 G[19 * BLOCK_STRIDE + n] = b_mt[b, 1]
                 G[20 * BLOCK_STRIDE + n] = b_mt[b, 2]
+                G[25 * BLOCK_STRIDE + n] = b_lmax[b]
                 if zeta > 0.0:
                     if fixed[i]:
                         ms = mass[j]
@@ -1328,6 +1334,7 @@ def _bonds_blocked(
                     b_j,
                     b_intact,
                     b_len0,
+                    b_lmax,
                     b_fn,
                     b_ft,
                     b_mn,
@@ -1756,6 +1763,7 @@ def forces_fused(
     b_j,
     b_intact,
     b_len0,
+    b_lmax,
     b_fn,
     b_ft,
     b_mn,
@@ -1843,6 +1851,7 @@ def forces_fused(
                 b_j,
                 b_intact,
                 b_len0,
+                b_lmax,
                 b_fn,
                 b_ft,
                 b_mn,
@@ -2125,6 +2134,7 @@ def advance(
     b_j,
     b_intact,
     b_len0,
+    b_lmax,
     b_fn,
     b_ft,
     b_mn,
@@ -2232,6 +2242,7 @@ def advance(
             b_j,
             b_intact,
             b_len0,
+            b_lmax,
             b_fn,
             b_ft,
             b_mn,

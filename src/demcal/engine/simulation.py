@@ -343,6 +343,7 @@ class Simulation:
     def _alloc_bonds(self, m: int) -> None:
         self._b_intact = np.ones(m, dtype=np.bool_)
         self._b_len0 = np.zeros(m)
+        self._b_lmax = np.full(m, np.inf)
         self._b_fn = np.zeros(m)
         self._b_ft = np.zeros((m, 3))
         self._b_mn = np.zeros(m)
@@ -520,6 +521,9 @@ class Simulation:
         self._alloc_bonds(len(bi))
         d = st.positions[bj] - st.positions[bi]
         self._b_len0 = np.sqrt(np.einsum("ij,ij->i", d, d))
+        if self.bond_params.break_on_separation:
+            # the bond lives while the contact spheres overlap (EDEM-style contact bond)
+            self._b_lmax = st.contact_radius[bi] + st.contact_radius[bj]
         self._bonds_formed = True
         self._choose_dt()
         log.info(
@@ -602,6 +606,7 @@ class Simulation:
                 self._b_j,
                 self._b_intact,
                 self._b_len0,
+                self._b_lmax,
                 self._b_fn,
                 self._b_ft,
                 self._b_mn,
@@ -756,6 +761,7 @@ class Simulation:
             self._b_j,
             self._b_intact,
             self._b_len0,
+            self._b_lmax,
             self._b_fn,
             self._b_ft,
             self._b_mn,
@@ -1014,6 +1020,7 @@ class Simulation:
             b_j=self._b_j,
             b_intact=self._b_intact,
             b_len0=self._b_len0,
+            b_lmax=self._b_lmax,
             b_fn=self._b_fn,
             b_ft=self._b_ft,
             b_mn=self._b_mn,
@@ -1049,6 +1056,7 @@ class Simulation:
                     bp.critical_shear_stress,
                     bp.radius,
                     bp.damping_ratio,
+                    float(bp.break_on_separation),
                 ]
             )
         np.savez_compressed(p, **arrays)
@@ -1092,7 +1100,9 @@ class Simulation:
         state.external_torque[:] = z["external_torque"]
         if bonds is None and "bond_params" in z:
             b = z["bond_params"]
-            bonds = BondParameters(b[0], b[1], b[2], b[3], b[4], b[5])
+            bonds = BondParameters(
+                b[0], b[1], b[2], b[3], b[4], b[5], break_on_separation=len(b) > 6 and bool(b[6])
+            )
         user_dt = None if sc[9] < 0 else float(sc[9])
         kw: dict[str, Any] = dict(
             gravity=z["gravity"],
@@ -1129,6 +1139,8 @@ class Simulation:
             "b_out",
         ):
             getattr(sim, "_" + name)[...] = z[name]
+        if "b_lmax" in z:  # older checkpoints: no separation limit
+            sim._b_lmax[...] = z["b_lmax"]
         sim._bonds_formed = bool(sc[11])
         sim.bond_formation_time = None if math.isnan(sc[10]) else float(sc[10])
         if "dt" not in overrides and "dt_fraction" not in overrides:

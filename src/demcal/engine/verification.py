@@ -508,6 +508,53 @@ def case_bond_break_tension() -> list[CaseResult]:
     return out
 
 
+def case_bond_break_separation() -> list[CaseResult]:
+    """``break_on_separation``: two bonded spheres (R = 1 mm, contact radius 1.2 mm) drawn
+    apart at 0.02 m/s with strengths too high to matter break when their centres are
+    R_c,i + R_c,j = 2.4 mm apart; without the option the bond survives the same stretch."""
+    v = 2e-2
+    out = []
+    for flag in (True, False):
+        bp = BondParameters(1.438e8, 0.447e8, 1e12, 1e12, 1.362e-3, break_on_separation=flag)
+        table = _table(0.5, 0.5, 0.0)
+        st = ParticleState.create(
+            [[0, 0, 0], [2.02e-3, 0, 0]],
+            R,
+            contact_radius=1.2 * R,
+            materials=table,
+            velocities=[[0, 0, 0], [v, 0, 0]],
+            fixed=[True, True],
+        )
+        sim = Simulation(st, table, bonds=bp, bond_formation_time=None, gravity=(0, 0, 0), dt=1e-6)
+        sim.form_bonds([[0, 1]])
+        sim.run(steps=int(0.5e-3 / v / 1e-6))  # to 2.52 mm
+        b = sim.bonds
+        if flag:
+            out.append(
+                _result(
+                    "bond_break_separation",
+                    "centre distance at break (m)",
+                    2.4e-3,
+                    2.02e-3 + v * float(b.break_time[0]) if not b.intact[0] else 0.0,
+                    1e-3,
+                    "breaks when |x_j - x_i| > R_c,i + R_c,j (contact spheres separate)",
+                )
+            )
+        else:
+            out.append(
+                _result(
+                    "bond_break_separation",
+                    "intact at 2.52 mm without the option (1 = yes)",
+                    1.0,
+                    float(bool(b.intact[0])),
+                    0.0,
+                    "off by default: only the stresses break a bond",
+                    absolute=True,
+                )
+            )
+    return out
+
+
 def case_bond_break_shear() -> list[CaseResult]:
     """Sheared, the bond breaks when |F_t|/A + |M_n| R_B/J reaches τ_c."""
     v = 2e-2
@@ -726,6 +773,7 @@ CASES: dict[str, Callable[[], list[CaseResult]]] = {
     "bond_shear": case_bond_shear,
     "bond_break_tension": case_bond_break_tension,
     "bond_break_shear": case_bond_break_shear,
+    "bond_break_separation": case_bond_break_separation,
     "bond_cantilever": case_bond_cantilever,
     "energy_conservation": case_energy_conservation,
     "momentum_conservation": case_momentum_conservation,

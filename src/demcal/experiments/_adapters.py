@@ -64,6 +64,7 @@ def bond_parameters(cfg: ExperimentConfig, scale: float = 1.0) -> Any:
         critical_shear_stress=si.critical_shear_stress,
         radius=si.bond_radius * scale,
         damping_ratio=si.bond_damping_ratio,
+        break_on_separation=cfg.bonds.break_on_separation,
     )
 
 
