@@ -49,6 +49,7 @@ from demcal.calibrate.ranges import strength_range_warnings
 from demcal.calibrate.resolve import Resolver
 from demcal.calibrate.store import Store
 from demcal.errors import DemcalError
+from demcal.results.decisions import _g, decision_line  # noqa: F401  (re-exported)
 
 log = logging.getLogger(__name__)
 
@@ -1020,40 +1021,6 @@ def build_summary(store: Store, cfg: CampaignConfig) -> dict[str, Any]:
 
     summary.update(bayes_summary(store, cfg, summary))  # method, posterior, predictive
     return summary
-
-
-def _g(v: Any) -> str:
-    return "—" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
-
-
-def decision_line(name: str, d: dict[str, Any]) -> str:
-    """One line saying what a stage decided."""
-    if d is None:
-        return ""
-    if "significant" in d and name == "screening":
-        return f"significant: {', '.join(d['significant']) or 'none'} ({d.get('why', '')})"
-    if name == "single_factor" and "ranking" in d:
-        return "largest effects: " + ", ".join(
-            f"{f} ({_g(d['effects'][f])} N)" for f in d["ranking"][:3]
-        )
-    if name == "steepest_ascent" and "bracket" in d:
-        br = ", ".join(f"{f} [{_g(a)}, {_g(b)}]" for f, (a, b) in d["bracket"].items())
-        return f"{d.get('why', '')}; bracket {br}"
-    if name == "box_behnken" and "fit" in d:
-        fs = d["fit"].get("fit", {})
-        return f"{d['kind']}: R² = {_g(fs.get('r2'))}, std. dev. {_g(fs.get('std_dev'))} N"
-    if name == "optimization" and "calibrated" in d:
-        s = f"predicted {_g(d.get('predicted_N'))} N"
-        if d.get("simulated_N") is not None:
-            s += f", confirmation {_g(d['simulated_N'])} N (E = {100 * d['relative_error']:.2f} %)"
-        return s
-    if name == "validation" and "tests" in d:
-        return "; ".join(
-            f"{t}: {_g(r['simulated'])} N"
-            + (f" vs {_g(r['measured'])} N" if r["measured"] is not None else "")
-            for t, r in d["tests"].items()
-        )
-    return d.get("why", "")
 
 
 def remove_campaign(out_dir: str | Path) -> None:

@@ -25,47 +25,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from demcal.errors import InputFileError, ParameterError
-
-#: The six calibration factors of the paper (x1…x6), in paper order, with their unit and a range
-#: of plausible magnitudes in that unit (a value outside it almost surely has the wrong unit).
-FACTORS: dict[str, dict[str, Any]] = {
-    "contact_radius_mm": {
-        "symbol": "x1",
-        "label": "particle contact radius",
-        "unit": "mm",
-        "plausible": (0.01, 100.0),
-    },
-    "normal_stiffness_N_per_m3": {
-        "symbol": "x2",
-        "label": "normal stiffness per unit area",
-        "unit": "N/m^3",
-        "plausible": (1.0e2, 1.0e16),
-    },
-    "shear_stiffness_N_per_m3": {
-        "symbol": "x3",
-        "label": "tangential stiffness per unit area",
-        "unit": "N/m^3",
-        "plausible": (1.0e2, 1.0e16),
-    },
-    "critical_normal_stress_Pa": {
-        "symbol": "x4",
-        "label": "critical normal stress",
-        "unit": "Pa",
-        "plausible": (1.0e1, 1.0e11),
-    },
-    "critical_shear_stress_Pa": {
-        "symbol": "x5",
-        "label": "critical tangential stress",
-        "unit": "Pa",
-        "plausible": (1.0e1, 1.0e11),
-    },
-    "bond_radius_mm": {
-        "symbol": "x6",
-        "label": "bonding radius",
-        "unit": "mm",
-        "plausible": (0.01, 100.0),
-    },
-}
+from demcal.results.factors import FACTORS  # the six factors (x1…x6): one source of truth
 
 #: Paper Table 2 (ranges) and Table 3 (single-factor levels, level 3 = base), used as defaults.
 PAPER_RANGES: dict[str, tuple[float, float]] = {

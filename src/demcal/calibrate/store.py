@@ -45,7 +45,6 @@ import os
 import sqlite3
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -53,8 +52,8 @@ import numpy as np
 
 from demcal import __version__
 from demcal.errors import InputFileError
+from demcal.results.campaign import DB_NAME, RunRecord, Slot, run_from_row  # read side
 
-DB_NAME = "campaign.sqlite"
 STATUSES = ("pending", "running", "done", "failed")
 
 _SCHEMA = """
@@ -117,41 +116,6 @@ def input_hash(inputs: dict[str, Any], version: str = __version__) -> str:
     return hashlib.sha256(canonical_json(doc).encode()).hexdigest()
 
 
-@dataclass(frozen=True)
-class RunRecord:
-    """One row of ``runs``, decoded."""
-
-    id: int
-    stage: str
-    point: str
-    test: str
-    params: dict[str, Any]
-    inputs: dict[str, Any]
-    input_hash: str
-    seed: int
-    status: str
-    indices: dict[str, Any] | None
-    error: str | None
-    attempts: int
-    created_at: float
-    started_at: float | None
-    finished_at: float | None
-    wall_time_s: float | None
-    version: str
-    curve_path: str | None
-
-
-@dataclass(frozen=True)
-class Slot:
-    """A campaign position (stage, label, test, replicate) and the run that fills it."""
-
-    stage: str
-    label: str
-    test: str
-    replicate: int
-    run: RunRecord
-
-
 class Store:
     """The SQLite store of one campaign folder. Open it with ``Store(out_dir)``.
 
@@ -201,26 +165,7 @@ class Store:
 
     @staticmethod
     def _decode(row: sqlite3.Row) -> RunRecord:
-        return RunRecord(
-            id=row["id"],
-            stage=row["stage"],
-            point=row["point"],
-            test=row["test"],
-            params=json.loads(row["params"]),
-            inputs=json.loads(row["inputs"]),
-            input_hash=row["input_hash"],
-            seed=row["seed"],
-            status=row["status"],
-            indices=json.loads(row["indices"]) if row["indices"] else None,
-            error=row["error"],
-            attempts=row["attempts"],
-            created_at=row["created_at"],
-            started_at=row["started_at"],
-            finished_at=row["finished_at"],
-            wall_time_s=row["wall_time_s"],
-            version=row["version"],
-            curve_path=row["curve_path"],
-        )
+        return run_from_row(row)
 
     # ------------------------------------------------------------------ meta
     def set_meta(self, key: str, value: Any) -> None:
