@@ -13,75 +13,89 @@ from demcal.engine.kernels.walls import _tri_closest
 
 
 @njit(cache=True)
-def _cell_grid(x, cell):
+def _cell_hash(ix, iy, iz, mask):
+    """Bucket of cell (ix, iy, iz) in a table of mask + 1 (a power of two) buckets."""
+    h = (ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)
+    return h & mask
+
+
+@njit(cache=True)
+def _hashed_cells(x, h):
+    """Cells of edge ``h`` (m) keyed by a spatial hash: integer cell coordinates of every
+    sphere, and the spheres sorted by bucket (counting sort; ``start``/``order`` CSR).
+
+    The table has the next power of two ≥ 2 n buckets whatever the system's extent, so a
+    fragment flown far from the specimen costs nothing (a dense grid over the bounding box
+    would need either ~extent³ cells or cells so large that the search turns quadratic)."""
     n = x.shape[0]
     lo = np.empty(3)
-    hi = np.empty(3)
     for c in range(3):
         lo[c] = x[0, c]
-        hi[c] = x[0, c]
     for p in range(n):
         for c in range(3):
             if x[p, c] < lo[c]:
                 lo[c] = x[p, c]
-            if x[p, c] > hi[c]:
-                hi[c] = x[p, c]
-    # cap the number of cells at ~ 8 n + 64 (a spread-out system gets bigger cells)
-    h = cell
-    while True:
-        nc = np.empty(3, dtype=np.int64)
+    nb = 1
+    while nb < 2 * n:
+        nb *= 2
+    mask = nb - 1
+    cell = np.empty((n, 3), dtype=np.int64)
+    bucket = np.empty(n, dtype=np.int64)
+    for p in range(n):
         for c in range(3):
-            nc[c] = max(1, int((hi[c] - lo[c]) / h) + 1)
-        if nc[0] * nc[1] * nc[2] <= 8 * n + 64:
-            break
-        h *= 1.5
-    ncell = nc[0] * nc[1] * nc[2]
-    cid = np.empty(n, dtype=np.int64)
+            cell[p, c] = int((x[p, c] - lo[c]) / h)
+        bucket[p] = _cell_hash(cell[p, 0], cell[p, 1], cell[p, 2], mask)
+    start = np.zeros(nb + 1, dtype=np.int64)
     for p in range(n):
-        ix = min(int((x[p, 0] - lo[0]) / h), nc[0] - 1)
-        iy = min(int((x[p, 1] - lo[1]) / h), nc[1] - 1)
-        iz = min(int((x[p, 2] - lo[2]) / h), nc[2] - 1)
-        cid[p] = (ix * nc[1] + iy) * nc[2] + iz
-    start = np.zeros(ncell + 1, dtype=np.int64)
-    for p in range(n):
-        start[cid[p] + 1] += 1
-    for c in range(ncell):
-        start[c + 1] += start[c]
+        start[bucket[p] + 1] += 1
+    for b in range(nb):
+        start[b + 1] += start[b]
     fill = start[:-1].copy()
     order = np.empty(n, dtype=np.int64)
     for p in range(n):
-        order[fill[cid[p]]] = p
-        fill[cid[p]] += 1
-    return nc, start, order, cid
+        order[fill[bucket[p]]] = p
+        fill[bucket[p]] += 1
+    return cell, start, order, mask
 
 
 @njit(cache=True)
 def find_pairs(x, reach, extra):
     """Half neighbour list (CSR, j > i, j ascending within a row) of every pair with
-    |x_j − x_i| < reach_i + reach_j + extra, by cell lists of size 2 max(reach) + extra."""
+    |x_j − x_i| < reach_i + reach_j + extra, by hashed cell lists of edge 2 max(reach) + extra.
+
+    Each of the 27 cells around a sphere's cell is looked up by its hash; a sphere in the
+    bucket counts only if its own cell is that cell (two cells sharing a bucket are then
+    neither missed nor found twice). Cost O(n), independent of how far the spheres spread."""
     n = x.shape[0]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    if n == 0:
+        return ptr, np.empty(0, dtype=np.int64)
     rmax = 0.0
     for p in range(n):
         if reach[p] > rmax:
             rmax = reach[p]
-    nc, start, order, cid = _cell_grid(x, 2.0 * rmax + extra)
+    h = 2.0 * rmax + extra
+    if not h > 0.0:
+        h = 1.0
+    cell, start, order, mask = _hashed_cells(x, h)
     count = np.zeros(n + 1, dtype=np.int64)
     cap = 16 * n + 16
     tmp_j = np.empty(cap, dtype=np.int64)
     tmp_i = np.empty(cap, dtype=np.int64)
     m = 0
     for i in range(n):
-        c = cid[i]
-        iz = c % nc[2]
-        iy = (c // nc[2]) % nc[1]
-        ix = c // (nc[1] * nc[2])
-        for ax in range(max(ix - 1, 0), min(ix + 2, nc[0])):
-            for ay in range(max(iy - 1, 0), min(iy + 2, nc[1])):
-                for az in range(max(iz - 1, 0), min(iz + 2, nc[2])):
-                    cc = (ax * nc[1] + ay) * nc[2] + az
-                    for q in range(start[cc], start[cc + 1]):
+        ix = cell[i, 0]
+        iy = cell[i, 1]
+        iz = cell[i, 2]
+        for ax in range(ix - 1, ix + 2):
+            for ay in range(iy - 1, iy + 2):
+                for az in range(iz - 1, iz + 2):
+                    b = _cell_hash(ax, ay, az, mask)
+                    for q in range(start[b], start[b + 1]):
                         j = order[q]
                         if j <= i:
+                            continue
+                        if cell[j, 0] != ax or cell[j, 1] != ay or cell[j, 2] != az:
                             continue
                         dx = x[j, 0] - x[i, 0]
                         dy = x[j, 1] - x[i, 1]
@@ -100,7 +114,6 @@ def find_pairs(x, reach, extra):
                             tmp_i[m] = i
                             m += 1
                             count[i + 1] += 1
-    ptr = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         ptr[i + 1] = ptr[i] + count[i + 1]
     cj = np.empty(m, dtype=np.int64)

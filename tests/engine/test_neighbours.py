@@ -1,0 +1,42 @@
+"""The hashed cell list finds exactly the pairs a brute-force search finds, however far the
+spheres spread (fragments flown off a broken specimen)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from demcal.engine.kernels.neighbours import find_pairs
+
+
+def _brute(x: np.ndarray, reach: np.ndarray, extra: float) -> tuple[np.ndarray, np.ndarray]:
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)
+    rr = reach[:, None] + reach[None, :] + extra
+    n = len(x)
+    upper = np.arange(n)[None, :] > np.arange(n)[:, None]
+    return np.nonzero((d2 < rr * rr) & upper)
+
+
+@pytest.mark.parametrize("spread_m", [0.0, 0.05, 3.0, -40.0])
+def test_find_pairs_matches_brute_force_for_any_spread(spread_m: float) -> None:
+    rng = np.random.default_rng(7)
+    g = np.arange(0.0, 12e-3, 1.6e-3)
+    x = np.stack(np.meshgrid(g, g, g), -1).reshape(-1, 3)
+    x = x + rng.normal(0.0, 2e-4, x.shape)
+    reach = rng.uniform(0.7e-3, 0.9e-3, len(x))
+    # a few spheres far away, some of them close to each other (a flying fragment)
+    x[0] += spread_m
+    x[1] = x[0] + [1.5e-3, 0.0, 0.0]
+    x[2, 2] -= spread_m
+    ptr, cj = find_pairs(x, reach, 0.24e-3)
+    i_ref, j_ref = _brute(x, reach, 0.24e-3)
+    rows = np.repeat(np.arange(len(x)), np.diff(ptr))
+    assert np.array_equal(rows, i_ref)
+    assert np.array_equal(cj, j_ref)  # rows sorted by j, as the history hand-over needs
+
+
+def test_find_pairs_of_one_or_no_sphere() -> None:
+    ptr, cj = find_pairs(np.zeros((1, 3)), np.ones(1), 0.0)
+    assert ptr.tolist() == [0, 0] and cj.size == 0
+    ptr, cj = find_pairs(np.zeros((0, 3)), np.zeros(0), 0.0)
+    assert ptr.tolist() == [0] and cj.size == 0
