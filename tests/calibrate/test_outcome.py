@@ -105,3 +105,45 @@ def test_unreachable_target_warns_in_the_report_and_exits_3(tmp_path):
     assert html.index('class="warn"') < html.index('id="result"')
     rows = json.loads((tmp_path / "out" / "report" / "tables" / "warnings.json").read_text())
     assert [r["code"] for r in rows["rows"]] == codes
+
+
+def test_differences_below_the_replicate_noise_are_flagged():
+    cfg = campaign_config_from_dict(analytic_config())
+    # centre replicates 10, 11, 12 N: s = 1 N, least difference 2 sqrt(2) s = 2.83 N
+    bbd = {
+        "centre_responses": [10.0, 11.0, 12.0],
+        "responses": [9.0, 12.5, 10.0, 11.5, 10.0, 11.0, 12.0],
+        "factors": ["normal_stiffness_N_per_m3", "bond_radius_mm"],
+        "fit": {
+            "coefficients": {"coded": {"normal_stiffness_N_per_m3": 1.0, "bond_radius_mm": 2.0}}
+        },
+    }
+    sa = {"responses": [20.0, 25.0, 26.0, 40.0], "step_numbers": [0, 1, 2, 3]}
+    stages = {"steepest_ascent": ("done", sa), "box_behnken": ("done", bbd)}
+    s, n, src = diagnostics.model_noise(stages)
+    assert (s, n, src) == (pytest.approx(1.0), 3, "box_behnken replicates")
+    out = diagnostics.check_below_noise(cfg, stages, diagnostics.target_outcome(cfg, stages))
+    by = {w["code"]: w for w in out}
+    lsd = 2.0 * math.sqrt(2.0)
+    assert by["path_steps_below_noise"]["steps"] == [[1, 2]]  # 25 -> 26 N; 5 and 14 N resolve
+    assert "design_below_noise" not in by  # the design spans 3.5 N > 2.83 N
+    # 2 |b| = 2 N for x2 is below 2.83 N; 4 N for x6 is not
+    assert by["effect_below_noise"]["factors"] == ["normal_stiffness_N_per_m3"]
+    assert by["effect_below_noise"]["least_difference_N"] == pytest.approx(lsd)
+    # a design spanning less than the least difference is fitted to noise
+    bbd2 = dict(bbd, responses=[10.0, 11.0, 12.0, 11.5])
+    out2 = diagnostics.check_below_noise(cfg, {"box_behnken": ("done", bbd2)}, {})
+    assert [w["code"] for w in out2 if w["code"] == "design_below_noise"] == ["design_below_noise"]
+    # without replicates nothing can be said
+    assert diagnostics.check_below_noise(cfg, {"steepest_ascent": ("done", sa)}, {}) == []
+
+
+def test_replicate_scatter_carries_the_students_t_interval_of_the_mean():
+    from demcal.calibrate.campaign import _scatter
+
+    sc = _scatter([36.0, 38.0, 40.0])
+    # mean 38, s = 2, t(0.975, 2) = 4.302652729749464: half-width 4.3027 * 2 / sqrt(3)
+    h = 4.302652729749464 * 2.0 / math.sqrt(3.0)
+    assert sc["mean"] == pytest.approx(38.0) and sc["std"] == pytest.approx(2.0)
+    assert sc["ci95"] == pytest.approx([38.0 - h, 38.0 + h], rel=1e-9)
+    assert _scatter([5.0])["ci95"] is None

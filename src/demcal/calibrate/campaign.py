@@ -793,7 +793,31 @@ class Campaign:
             d["simulated_N"] = float(np.mean(ok)) if ok else None
             d["confirmation_scatter"] = _scatter(ok)
             d["relative_error"] = abs(self.target - d["simulated_N"]) / self.target if ok else None
+        d["noise"] = self._noise_floor(max(1, len(d.get("confirmation") or [])))
         self._decide("optimization", "done", d)
+
+    def _noise_floor(self, n_confirm: int) -> dict[str, Any]:
+        """What the replicate packings say the optimisation can resolve: the model's scatter s
+        (replicates at the Box–Behnken centre, else the screening centre), the least difference
+        between two single runs that is not noise, 2 √2 s, and the target band the confirmation
+        mean of ``n_confirm`` packings allows, 2 s / √n (diagnostics.COVERAGE = 2)."""
+        from demcal.calibrate.diagnostics import COVERAGE
+
+        for stage in ("box_behnken", "screening"):
+            ys = [v for v in (self.decisions.get(stage) or {}).get("centre_responses") or []]
+            sc = _scatter(ys)
+            if sc["std"] is not None:
+                s = float(sc["std"])
+                return {
+                    "source": f"{stage} centre replicates",
+                    "n": sc["n"],
+                    "std_N": s,
+                    "cv_percent": sc["cv_percent"],
+                    "least_difference_N": COVERAGE * math.sqrt(2.0) * s,
+                    "target_band_N": COVERAGE * s / math.sqrt(n_confirm),
+                    "n_confirm": n_confirm,
+                }
+        return {"source": None, "std_N": None, "least_difference_N": None, "target_band_N": None}
 
     def _validation(self) -> None:
         c = self.cfg
@@ -951,17 +975,25 @@ def _num(v: Any) -> float | None:
 
 
 def _scatter(ys: Sequence[float]) -> dict[str, float | int | None]:
-    """Mean, sample standard deviation and coefficient of variation of replicate responses."""
+    """Mean, sample standard deviation s, coefficient of variation and the 95 % confidence
+    interval of the mean, mean ± t(0.975, n − 1) s/√n (Student), of replicate responses."""
     a = np.asarray([v for v in ys if v is not None], float)
     if a.size == 0:
-        return {"n": 0, "mean": None, "std": None, "cv_percent": None}
+        return {"n": 0, "mean": None, "std": None, "cv_percent": None, "ci95": None}
     sd = float(a.std(ddof=1)) if a.size > 1 else None
     m = float(a.mean())
+    ci = None
+    if sd is not None:
+        from scipy import stats
+
+        h = float(stats.t.ppf(0.975, a.size - 1)) * sd / math.sqrt(a.size)
+        ci = [m - h, m + h]
     return {
         "n": int(a.size),
         "mean": m,
         "std": sd,
         "cv_percent": (100.0 * sd / m) if (sd is not None and m) else None,
+        "ci95": ci,
         "min": float(a.min()),
         "max": float(a.max()),
     }

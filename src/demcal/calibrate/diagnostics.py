@@ -285,11 +285,95 @@ def check_inert_factors(
     return out
 
 
+def model_noise(stages: Stages) -> tuple[float | None, int, str | None]:
+    """The model's replicate scatter s (N), its number of packings and where it was measured:
+    the Box–Behnken centre replicates, else the screening centre replicates, else the
+    confirmation replicates (the packings differ only in their seed)."""
+    for stage, key in (
+        ("box_behnken", "centre_responses"),
+        ("screening", "centre_responses"),
+        ("optimization", "confirmation"),
+    ):
+        s, n = _std(_decision(stages, stage).get(key) or [])
+        if s is not None:
+            return s, n, f"{stage} replicates"
+    return None, 0, None
+
+
+def check_below_noise(
+    cfg: CampaignConfig, stages: Stages, outcome: dict[str, Any]
+) -> list[dict[str, Any]]:
+    """Differences between design points that the replicate packings cannot resolve.
+
+    Two single runs differ by noise alone up to the least difference LSD = ``COVERAGE`` √2 s
+    (s: :func:`model_noise`). Flagged: successive steepest-ascent steps closer than LSD (the
+    bracket may rest on noise); a Box–Behnken design whose responses span less than LSD (the
+    surface is fitted to noise); a factor whose fitted main effect across the Box–Behnken range,
+    2 |b_i| (coded ±1), is below LSD; a confirmation mean that differs from the prediction by
+    less than its own noise is *not* flagged (that is the agreement sought)."""
+    s, n, source = model_noise(stages)
+    if s is None:
+        return []
+    lsd = COVERAGE * math.sqrt(2.0) * s
+    noise = f"the replicate noise (s = {s:.3g} N from {n} {source}; least difference {lsd:.3g} N)"
+    out: list[dict[str, Any]] = []
+    sa = _decision(stages, "steepest_ascent")
+    ys = sa.get("responses") or []
+    steps = sa.get("step_numbers") or list(range(len(ys)))
+    close = [
+        (steps[k], steps[k + 1], abs(ys[k + 1] - ys[k]))
+        for k in range(len(ys) - 1)
+        if ys[k] is not None and ys[k + 1] is not None and abs(ys[k + 1] - ys[k]) < lsd
+    ]
+    if close:
+        pairs = ", ".join(f"{a}→{b} ({d:.3g} N)" for a, b, d in close)
+        out.append(
+            warning(
+                "path_steps_below_noise",
+                f"steepest-ascent steps {pairs} differ by less than {noise}: the path's "
+                "direction there is not resolved",
+                steps=[[a, b] for a, b, _ in close],
+                least_difference_N=lsd,
+            )
+        )
+    bb = _decision(stages, "box_behnken")
+    yb = [float(v) for v in (bb.get("responses") or []) if v is not None]
+    if len(yb) >= 2 and max(yb) - min(yb) < lsd:
+        out.append(
+            warning(
+                "design_below_noise",
+                f"the Box–Behnken responses span only {max(yb) - min(yb):.3g} N, less than "
+                f"{noise}: the response surface is fitted to noise",
+                span_N=max(yb) - min(yb),
+                least_difference_N=lsd,
+            )
+        )
+    coded = (((bb.get("fit") or {}).get("coefficients") or {}).get("coded")) or {}
+    weak = []
+    for f in bb.get("factors") or []:
+        b = coded.get(f)
+        if b is not None and math.isfinite(float(b)) and 2.0 * abs(float(b)) < lsd:
+            weak.append((f, 2.0 * abs(float(b))))
+    if weak:
+        out.append(
+            warning(
+                "effect_below_noise",
+                "across the Box–Behnken range the fitted main effect of "
+                + ", ".join(f"{f} ({e:.3g} N)" for f, e in weak)
+                + f" is below {noise}",
+                factors=[f for f, _ in weak],
+                least_difference_N=lsd,
+            )
+        )
+    return out
+
+
 #: Every source of warnings, in the order they are shown.
 CHECKS: list[Check] = [
     check_target,
     check_range_limits,
     check_inert_factors,
+    check_below_noise,
     check_strength_ranges,
 ]
 
