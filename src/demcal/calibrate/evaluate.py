@@ -173,7 +173,12 @@ def _run_dem(task: RunTask) -> tuple[dict[str, Any], dict[str, np.ndarray] | Non
     cfg = cfg.with_parameters(dict(task.params))
     res = run_experiment(cfg, progress=None)
     curve = {k: np.asarray(v, dtype=float) for k, v in (res.curve or {}).items()}
-    return dict(res.indices), curve
+    indices = dict(res.indices)
+    if (res.parameters or {}).get("specimen") is not None:
+        # the specimen's provenance (scan or shape, counts, surface repairs), stored with the
+        # run's indices so the campaign report can state it
+        indices["specimen"] = res.parameters["specimen"]
+    return indices, curve
 
 
 def _run_function(task: RunTask) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:

@@ -137,6 +137,44 @@ def obtain_specimen(cfg: ExperimentConfig, cache_dir: Path) -> Any:
     return spec
 
 
+def specimen_provenance(cfg: ExperimentConfig, spec: Any) -> dict[str, Any]:
+    """How the test's specimen was made, for the record (the campaign report shows it): where it
+    came from (``source``: a built ``file``, a specimen ``config`` or ``inline`` settings), the
+    shape kind and scan file, the packing seed, sphere and bond counts as built (before the test
+    cuts it) and what the scan reader repaired (``surface_repairs``: a dict of counts, None for a
+    parametric shape; ``surface_repairs_recorded`` False for a specimen file written before
+    demcal recorded them). ``spec`` is the specimen as built or loaded."""
+    from demcal.specimen.shapes import repair_summary
+
+    sec = cfg.specimen
+    summary = dict(getattr(spec, "summary", None) or {})
+    settings = _specimen_settings(cfg) if sec.file is None else {}
+    shape = settings.get("shape") if isinstance(settings.get("shape"), dict) else {}
+    kind = summary.get("shape") or shape.get("kind") or ("mesh" if shape.get("mesh") else None)
+    recorded = "surface_repairs" in summary
+    repairs = summary.get("surface_repairs")
+    if not recorded:
+        text = "not recorded"
+    elif repairs is None:
+        text = "none (parametric shape)"
+    else:
+        text = repair_summary(repairs)
+    return {
+        "source": "file" if sec.file is not None else "config" if sec.config else "inline",
+        "file": sec.file,
+        "config": sec.config,
+        "shape": kind,
+        "scan": shape.get("mesh"),
+        "seed": summary.get("seed"),
+        "n_particles": int(len(spec.radius)),
+        "n_bonds": int(len(spec.bonds)),
+        "packing_fraction": summary.get("packing_fraction"),
+        "surface_repairs": None if repairs is None else dict(repairs),
+        "surface_repairs_recorded": recorded,
+        "surface_repairs_text": text,
+    }
+
+
 def translated(spec: Any, offset: np.ndarray) -> Any:
     """The specimen moved rigidly by ``offset`` (m); bonds and radii unchanged."""
     import dataclasses

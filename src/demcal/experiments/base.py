@@ -152,6 +152,8 @@ class VirtualTest(ABC):
         """The positioned specimen with the configured contact radius, and the length scale."""
         cfg = self.config
         spec = ad.obtain_specimen(cfg, self.cache_dir)
+        #: how the specimen was made, before the test cuts it (result.parameters["specimen"])
+        self.specimen_provenance = ad.specimen_provenance(cfg, spec)
         s = self.length_scale(spec)
         if cfg.si.contact_radius is not None:
             rc = cfg.si.contact_radius * s
@@ -488,6 +490,7 @@ class VirtualTest(ABC):
             "settled_state_reused": reused,
             "engine_fingerprint": ad.engine_fingerprint(),
             "removed_spheres": gone,
+            "specimen": getattr(self, "specimen_provenance", None),
         }
         return ExperimentResult(
             kind=self.kind,
