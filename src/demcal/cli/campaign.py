@@ -197,8 +197,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     console.print(f"wall time this session: {_dur(time.perf_counter() - t0)}")
     if not args.no_report:
         from demcal.report.html import write_report
+        from demcal.results import CampaignResults
 
-        paths = write_report(args.out)
+        # the report reads the folder; the summary is the one the campaign just wrote
+        paths = write_report(args.out, CampaignResults(args.out, summary=summary))
         console.print(f"report: {paths['html']}", soft_wrap=True, highlight=False)
         console.print(f"        {paths['markdown']}", soft_wrap=True, highlight=False)
     console.print(f"summary: {Path(args.out) / 'summary.json'}", soft_wrap=True, highlight=False)
@@ -312,12 +314,23 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from demcal.calibrate.campaign import build_summary
+    from demcal.calibrate.config import campaign_config_from_dict
+    from demcal.calibrate.store import Store
     from demcal.report.html import write_report
+    from demcal.results import CampaignResults
 
     d = Path(args.dir)
     if not (d / "campaign.sqlite").is_file():
         raise InputFileError(str(d), "not a campaign folder (no campaign.sqlite)")
-    paths = write_report(d)
+    # the summary of what the store holds now (summary.json is stale or missing after an
+    # interrupted run), handed to the report with the folder's results
+    with Store(d, create=False) as st:
+        cfg_json = dict(st.get_meta("config") or {})
+        base_dir = cfg_json.pop("base_dir", ".")
+        cfg = campaign_config_from_dict(cfg_json, base_dir)
+        summary = build_summary(st, cfg)
+    paths = write_report(d, CampaignResults(d, summary=summary))
     console = Console()
     console.print(f"report: {paths['html']}", soft_wrap=True, highlight=False)
     console.print(f"        {paths['markdown']}", soft_wrap=True, highlight=False)

@@ -1,4 +1,4 @@
-"""The report's Bayesian section, read from the store (the stage decisions ``bayesian`` and
+"""The report's Bayesian section, read from the results (the stage decisions ``bayesian`` and
 ``predictive`` written by :mod:`demcal.calibrate.bayes_route`); nothing is run or resampled here.
 
 * the posterior per factor: mean, 95 % credible interval (q025–q975), sd, and whether the data
@@ -185,7 +185,11 @@ def side_by_side(data: Any) -> ReportTable:
     conf = d.get("confirmation") or {}
     target = data.target
     j = next(
-        (i for i, r in enumerate(d["responses"]) if r["test"] == f"shear_{data.cfg.test.blade}"),
+        (
+            i
+            for i, r in enumerate(d["responses"])
+            if r["test"] == f"shear_{data.config['test']['blade']}"
+        ),
         None,
     )
     bm = (conf.get("mean") or [None] * (len(d["responses"])))[j] if j is not None else None

@@ -1,7 +1,9 @@
-"""The campaign report: one self-contained HTML page and a Markdown twin, from the store.
+"""The campaign report: one self-contained HTML page and a Markdown twin, from the results.
 
-``write_report(DIR)`` reads ``DIR/campaign.sqlite`` (never the running campaign's memory),
-refits the designs, draws the figures and writes::
+``write_report(DIR)`` reads the campaign's results through
+:class:`~demcal.results.CampaignResults` (``DIR/campaign.sqlite`` read-only, ``DIR/summary.json``
+or the summary the campaign hands over, the curves; never the running campaign's memory and
+never :mod:`demcal.calibrate`), refits the designs, draws the figures and writes::
 
     DIR/report/index.html        self-contained: figures as base64 PNG, CSS inline, no scripts,
                                  no external assets
@@ -9,11 +11,11 @@ refits the designs, draws the figures and writes::
     DIR/report/figures/*.png
     DIR/report/tables/<name>.csv and <name>.json   every table of the report
 
-Sections in the paper's order: inputs (Table 1–3), single-factor tests (Fig. 9), screening
-design, ANOVA and Pareto chart (Tables 4–5, Fig. 10), steepest ascent (Table 6), Box–Behnken and
-its ANOVA (Tables 7–8), response surfaces (Fig. 11), calibrated parameters with intervals,
-measured vs simulated curves (Figs. 13, 15, 17), the blade comparison (Table 9), replicates,
-failures.
+Sections in the paper's order: inputs (Table 1–3, the specimen's provenance), single-factor
+tests (Fig. 9), screening design, ANOVA and Pareto chart (Tables 4–5, Fig. 10), steepest ascent
+(Table 6), Box–Behnken and its ANOVA (Tables 7–8), response surfaces (Fig. 11), calibrated
+parameters with intervals, measured vs simulated curves (Figs. 13, 15, 17), the validation
+(Table 9: one row per test, simulated vs measured), replicates, failures.
 """
 
 from __future__ import annotations
@@ -30,10 +32,17 @@ import numpy as np
 import pandas as pd
 
 from demcal import __version__
-from demcal.calibrate.campaign import decision_line
-from demcal.calibrate.store import Store
 from demcal.report import figures as figs
-from demcal.report.tables import ReportTable, label, load, ordered
+from demcal.report.tables import (
+    ReportTable,
+    label,
+    load,
+    ordered,
+    ordered_tests,
+    specimen_lines,
+    validation_order,
+)
+from demcal.results import CampaignResults, decision_line
 
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;
@@ -156,13 +165,14 @@ class _Doc:
         self.m.append(f"![{caption}](figures/{name}.png)\n")
 
 
-def _measured_curves(cfg: Any) -> dict[str, dict[str, np.ndarray]]:
+def _measured_curves(res: CampaignResults) -> dict[str, dict[str, np.ndarray]]:
     """Measured curves named in ``[validation.curves]`` (read with demcal.lab)."""
     out: dict[str, dict[str, np.ndarray]] = {}
-    for test, path in (cfg.validation.curves or {}).items():
+    vcfg = res.config.get("validation") or {}
+    for test, path in (vcfg.get("curves") or {}).items():
         from demcal.lab.curves import curve_format, read_curve
 
-        c = read_curve(cfg.path(path), curve_format(cfg.validation.curve_format))
+        c = read_curve(res.path(path), curve_format(vcfg.get("curve_format", "generic")))
         if c.time_s is None and c.distance_m is None:
             continue
         cv: dict[str, np.ndarray] = {"force_N": np.asarray(c.force_N, float)}
@@ -174,11 +184,19 @@ def _measured_curves(cfg: Any) -> dict[str, dict[str, np.ndarray]]:
     return out
 
 
-def write_report(out_dir: str | Path) -> dict[str, Path]:
-    """Write the report of the campaign in ``out_dir``; returns the paths written."""
+def write_report(out_dir: str | Path, results: CampaignResults | None = None) -> dict[str, Path]:
+    """Write the report of the campaign in ``out_dir``; returns the paths written.
+
+    ``results``: the campaign's results as the campaign hands them over (e.g. with the summary
+    it just wrote); by default read from ``out_dir`` (:class:`demcal.results.CampaignResults`).
+    """
     out_dir = Path(out_dir)
-    data = load(str(out_dir))
-    cfg = data.cfg  # type: ignore[attr-defined]
+    res = results if results is not None else CampaignResults(out_dir)
+    data = load(res)
+    cfg = data.config
+    name = (cfg.get("campaign") or {}).get("name", "campaign")
+    description = (cfg.get("campaign") or {}).get("description", "")
+    blade = cfg["test"]["blade"]
     rep = out_dir / "report"
     fig_dir = rep / "figures"
     tab_dir = rep / "tables"
@@ -196,14 +214,19 @@ def write_report(out_dir: str | Path) -> dict[str, Path]:
     doc = _Doc(fig_dir)
     s = data.summary
     T = data.target
-    doc.h.append(f"<h1>Calibration report: {html.escape(cfg.campaign.name)}</h1>")
-    doc.m.append(f"# Calibration report: {cfg.campaign.name}\n")
+    doc.h.append(f"<h1>Calibration report: {html.escape(name)}</h1>")
+    doc.m.append(f"# Calibration report: {name}\n")
     when = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     doc.para(
         f"demcal {__version__}, written {when} from {out_dir / 'campaign.sqlite'}. "
         f"{s['runs_total']} runs ({s['runs_failed']} failed), campaign wall time "
-        f"{s['wall_time_s']:.1f} s. {cfg.campaign.description}".strip()
+        f"{s['wall_time_s']:.1f} s. {description}".strip()
     )
+    if res.summary_source == "store":
+        doc.para(
+            "No summary.json in this folder (the campaign did not finish): run counts from the "
+            "store, no warnings and no target outcome."
+        )
     # ---------------------------------------------------------------- summary
     doc.heading("Result")
     warns = s.get("warnings") or []
@@ -264,6 +287,11 @@ def write_report(out_dir: str | Path) -> dict[str, Path]:
     doc.table(tabs.get("table1_inputs"))
     doc.table(tabs.get("table2_ranges"))
     doc.table(tabs.get("table3_levels"))
+    if "specimen" in tabs:
+        doc.heading("Specimen provenance", 3)
+        for line in specimen_lines(res.specimens()):
+            doc.para(line)
+        doc.table(tabs["specimen"])
     # ---------------------------------------------------------------- single factor
     if data.status("single_factor") == "done":
         d = data.decision("single_factor")
@@ -325,14 +353,13 @@ def write_report(out_dir: str | Path) -> dict[str, Path]:
     if data.status("validation") == "done":
         val = data.decision("validation")
         doc.heading("8. Validation")
-        measured_curves = _measured_curves(cfg)
-        with Store(out_dir, create=False) as st:
-            curves = {s_.test: st.load_curve(s_.run) for s_ in st.slots("validation")}
+        measured_curves = _measured_curves(res)
+        curves = {s_.test: res.load_curve(s_.run) for s_ in res.slots("validation")}
         meas = {t: r["measured"] for t, r in val["tests"].items()}
         groups = [
             (
                 "fig13_shear",
-                [t for t in curves if t == f"shear_{cfg.test.blade}"],
+                [t for t in curves if t == f"shear_{blade}"],
                 "Fig. 13: shear force against tool travel, calibrated parameters",
             ),
             (
@@ -354,9 +381,10 @@ def write_report(out_dir: str | Path) -> dict[str, Path]:
             mv = {t: meas[t] for t in tests if meas.get(t) is not None}
             doc.figure(name, figs.curves_figure(cs, mc, mv, cap), cap)
         doc.table(tabs.get("table9_validation"))
+        doc.table(tabs.get("table9_compression_details"))
         doc.figure(
             "fig_validation",
-            figs.validation_figure(val["tests"]),
+            figs.validation_figure(ordered_tests(val["tests"], validation_order(cfg))),
             "Table 9 as bars: simulated and measured indices",
         )
     # ---------------------------------------------------------------- Bayesian route
@@ -369,7 +397,7 @@ def write_report(out_dir: str | Path) -> dict[str, Path]:
         doc.table(tabs["replicates"])
         from demcal.report.tables import replicate_groups
 
-        g = replicate_groups(data, cfg.test.index)
+        g = replicate_groups(data, cfg["test"]["index"])
         sd = (
             data.fits["box_behnken"].fit_statistics.get("std_dev")
             if ("box_behnken" in data.fits)
@@ -384,7 +412,7 @@ def write_report(out_dir: str | Path) -> dict[str, Path]:
     doc.table(tabs.get("failures"))
     html_text = (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
-        f"<title>demcal report: {html.escape(cfg.campaign.name)}</title>"
+        f"<title>demcal report: {html.escape(name)}</title>"
         f"<style>{CSS}</style></head><body>\n" + "\n".join(doc.h) + "\n</body></html>\n"
     )
     (rep / "index.html").write_text(html_text, encoding="utf-8")

@@ -1,26 +1,31 @@
-"""The campaign report's tables, recomputed from the store (runs and stage decisions).
+"""The campaign report's tables, recomputed from the campaign's results (runs and decisions).
 
 Each table is a :class:`ReportTable` (name, caption, DataFrame) in the paper's order; the report
 writes every one as HTML/Markdown and as CSV and JSON beside it. The fits (screening, Box–Behnken)
 are refitted here from the stored runs with :func:`demcal.doe.models.fit`, not copied from the
 stage decisions, so the report is a second computation of what the campaign concluded.
+
+The results are read through :class:`demcal.results.CampaignResults` (the store read-only, the
+summary, the curves); nothing here imports :mod:`demcal.calibrate`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from demcal.calibrate.config import FACTORS
-from demcal.calibrate.store import Store
+from demcal.results import FACTORS, CampaignResults
 
 
 @dataclass
 class ReportTable:
+    """One table of the report: a name (file and HTML id), a caption, the rows and a note."""
+
     name: str
     caption: str
     frame: pd.DataFrame
@@ -29,7 +34,10 @@ class ReportTable:
 
 @dataclass
 class CampaignData:
-    """Everything the report shows, read from one campaign folder."""
+    """Everything the report shows, read from one campaign folder.
+
+    ``config`` is the campaign config as the campaign stored it (every key, defaults filled in);
+    ``results`` the :class:`~demcal.results.CampaignResults` it was read from."""
 
     config: dict[str, Any]
     stages: dict[str, tuple[str, dict[str, Any] | None]]
@@ -38,6 +46,7 @@ class CampaignData:
     summary: dict[str, Any]
     fits: dict[str, Any] = field(default_factory=dict)
     tables: list[ReportTable] = field(default_factory=list)
+    results: CampaignResults | None = None
 
     def decision(self, stage: str) -> dict[str, Any]:
         st = self.stages.get(stage)
@@ -54,12 +63,258 @@ def ordered(d: dict[str, Any]) -> dict[str, Any]:
 
 
 def symbol(f: str) -> str:
+    """The paper's symbol of a factor (x1 … x6), or its name."""
     return FACTORS.get(f, {}).get("symbol", f)
 
 
 def label(f: str) -> str:
+    """``x2 normal stiffness per unit area (N/m^3)``: symbol, label and unit of a factor."""
     info = FACTORS.get(f)
     return f"{info['symbol']} {info['label']} ({info['unit']})" if info else f
+
+
+#: the measured values of ``[validation.measured]`` in the order the config documents them
+_MEASURED_ORDER = (
+    "shear_flat_N",
+    "shear_arc_N",
+    "shear_oblique_N",
+    "compression_rupture_N",
+    "compression_deformation_mm",
+    "elastic_modulus_MPa",
+)
+
+#: unit suffixes of index names (``max_force_N``, ``deformation_at_rupture_mm``, ...)
+_UNITS = ("N", "mm", "m", "MPa", "Pa", "J", "s")
+
+
+def index_unit(index: str | None) -> str:
+    """The unit an index name ends with (``max_force_N`` -> ``N``); forces by default."""
+    if not index:
+        return "N"
+    suffix = index.rsplit("_", 1)[-1]
+    return suffix if suffix in _UNITS else ""
+
+
+def _rel_percent(r: dict[str, Any]) -> float | None:
+    """Relative error in % of a validation row: |simulated − measured| / measured, only where a
+    measured value is given (the stored ``rel_error`` when there is one)."""
+    sim, meas = r.get("simulated"), r.get("measured")
+    if meas is None or sim is None:
+        return None
+    rel = r.get("rel_error")
+    if rel is None and meas:
+        rel = abs(float(sim) - float(meas)) / abs(float(meas))
+    return None if rel is None else 100.0 * float(rel)
+
+
+def validation_order(config: dict[str, Any]) -> list[str]:
+    """The validation tests in the paper's order: ``shear_<blade>`` for each of the config's
+    blades, then ``compression`` (a stored decision has its keys sorted)."""
+    blades = (config.get("validation") or {}).get("blades") or ["flat", "arc", "oblique"]
+    return [f"shear_{b}" for b in blades] + ["compression"]
+
+
+def ordered_tests(tests: dict[str, Any], order: list[str] | None = None) -> dict[str, Any]:
+    """``tests`` (test -> row) with the tests of ``order`` first, in that order."""
+    order = order or ["shear_flat", "shear_arc", "shear_oblique", "compression"]
+    return {t: tests[t] for t in order if t in tests} | {
+        t: v for t, v in tests.items() if t not in order
+    }
+
+
+def validation_table(decision: dict[str, Any], order: list[str] | None = None) -> ReportTable:
+    """Table 9 of the paper: one row per validation test of the stage decision's ``tests``
+    (``shear_flat``, ``shear_arc``, ``shear_oblique``, ``compression``, ...; in ``order``, by
+    default the paper's), each with its index, simulated and measured value ("—" where none was
+    given), unit and relative error in % (only where a measured value exists)."""
+    rows = [
+        {
+            "test": t,
+            "index": r.get("index"),
+            "simulated": r.get("simulated"),
+            "measured": r.get("measured"),
+            "unit": index_unit(r.get("index")),
+            "relative_error_percent": _rel_percent(r),
+        }
+        for t, r in ordered_tests(decision.get("tests") or {}, order).items()
+    ]
+    missing = [row["test"] for row in rows if row["measured"] is None]
+    return ReportTable(
+        "table9_validation",
+        "Validation: shear with each blade and compression with the calibrated parameters, "
+        "simulated vs measured, one row per test (cf. paper Table 9)",
+        pd.DataFrame(
+            rows,
+            columns=["test", "index", "simulated", "measured", "unit", "relative_error_percent"],
+        ),
+        note="relative error = |simulated − measured| / measured"
+        + (
+            f"; no measured value given for {', '.join(missing)} ([validation.measured])"
+            if missing
+            else ""
+        ),
+    )
+
+
+#: the compression details of the validation decision, as the report names them
+_DETAIL_LABELS = {
+    "elastic_modulus": "virtual_elastic_modulus_MPa (lab Eq. 2)",
+    "elastic_modulus_slope": "virtual_elastic_modulus_slope_MPa (k L / S)",
+    "deformation_at_rupture": "deformation_at_rupture_mm",
+}
+
+
+def compression_details_table(decision: dict[str, Any]) -> ReportTable | None:
+    """The calibrated model's compression beyond its index (elastic modulus, deformation at
+    rupture) beside the measured values; None when the validation had no compression test."""
+    det = decision.get("compression_details") or {}
+    if not det:
+        return None
+    rows = [
+        {
+            "test": "compression",
+            "quantity": _DETAIL_LABELS.get(k, k),
+            "simulated": r.get("simulated"),
+            "measured": r.get("measured"),
+            "unit": r.get("unit", ""),
+            "relative_error_percent": _rel_percent(r),
+        }
+        for k, r in ({k: det[k] for k in _DETAIL_LABELS if k in det} | det).items()
+    ]
+    return ReportTable(
+        "table9_compression_details",
+        "Validation, compression in detail: elastic modulus and deformation at rupture of the "
+        "calibrated model, simulated vs measured",
+        pd.DataFrame(rows),
+    )
+
+
+def _specimen_shape(section: dict[str, Any]) -> tuple[str | None, str | None]:
+    """(shape kind, scan file) from an experiment config's inline ``[specimen]`` settings."""
+    shape = section.get("shape")
+    if not isinstance(shape, dict):
+        return None, None
+    scan = shape.get("mesh")
+    return shape.get("kind") or ("mesh" if scan else None), scan
+
+
+def specimen_made_from(info: dict[str, Any]) -> str:
+    """How a test's specimen was made, in words (scan file or parametric shape, and where the
+    settings came from), from :meth:`demcal.results.CampaignResults.specimens`."""
+    if info.get("kind") == "function":
+        return f"Python function {info.get('function')} (no DEM specimen)"
+    prov = info.get("provenance") or {}
+    sec = info.get("section") or {}
+    shape, scan = _specimen_shape(sec)
+    shape = prov.get("shape") or shape
+    scan = prov.get("scan") or scan
+    if scan or shape == "mesh":
+        how = f"scanned surface {scan}" if scan else "a scanned surface"
+    elif shape:
+        how = f"parametric shape '{shape}'"
+    else:
+        how = "shape not recorded"
+    source = prov.get("source") or (
+        "file" if sec.get("file") else "config" if sec.get("config") else "inline"
+    )
+    if source == "file":
+        return f"prebuilt specimen file {prov.get('file') or sec.get('file')} ({how})"
+    if source == "config":
+        return f"{how}, built from specimen config {prov.get('config') or sec.get('config')}"
+    return f"{how}, built from the experiment's inline [specimen] settings"
+
+
+def specimen_repairs(info: dict[str, Any]) -> str:
+    """What the scan reader repaired in the specimen's surface, in words ("none" for a clean
+    scan or a parametric shape; "not recorded" where the runs or the file do not say)."""
+    if info.get("kind") == "function":
+        return "—"
+    prov = info.get("provenance")
+    if prov is None:
+        return "not recorded by these runs"
+    if not prov.get("surface_repairs_recorded", "surface_repairs" in prov):
+        return "not recorded in the specimen file"
+    rep = prov.get("surface_repairs")
+    if rep is None:
+        return "none (parametric shape, closed by construction)"
+    text = prov.get("surface_repairs_text")
+    if text is None:
+        text = "; ".join(f"{k} {v}" for k, v in rep.items() if v) or "nothing"
+    return "none (the scan was a clean closed surface)" if text == "nothing" else text
+
+
+def specimen_table(specimens: dict[str, dict[str, Any]]) -> ReportTable:
+    """The specimen's provenance, one row per test: how it was made, its packing seed, sphere
+    and bond counts as built and as the test loads it (the shear test's half), and what was
+    repaired in a scanned surface."""
+    rows = []
+    for test, info in specimens.items():
+        prov = info.get("provenance") or {}
+        dem = info.get("kind") != "function"
+        rows.append(
+            {
+                "test": test,
+                "made from": specimen_made_from(info),
+                "shape": prov.get("shape") or (_specimen_shape(info.get("section") or {})[0]),
+                "seed": prov.get("seed", info.get("seed")) if dem else None,
+                "spheres (built)": prov.get("n_particles"),
+                "bonds (built)": prov.get("n_bonds"),
+                "spheres in the test": info.get("n_particles"),
+                "bonds in the test": info.get("n_bonds"),
+                "surface repairs": specimen_repairs(info),
+                "run_id": info.get("run_id"),
+            }
+        )
+    cols = [
+        "test",
+        "made from",
+        "shape",
+        "seed",
+        "spheres (built)",
+        "bonds (built)",
+        "spheres in the test",
+        "bonds in the test",
+        "surface repairs",
+        "run_id",
+    ]
+    return ReportTable(
+        "specimen",
+        "Specimen provenance: how each test's specimen was made, its spheres and bonds, and "
+        "what was repaired in a scanned surface",
+        pd.DataFrame(rows, columns=cols),
+        note="read from the first finished run of each test at the campaign seed (replicates "
+        "use other packing seeds); 'in the test': the specimen as the test loads it (the shear "
+        "test's half bulb)",
+    )
+
+
+def specimen_lines(specimens: dict[str, dict[str, Any]]) -> list[str]:
+    """One sentence per distinct specimen of the campaign, naming the tests that use it."""
+    groups: dict[tuple[Any, ...], list[str]] = {}
+    for test, info in specimens.items():
+        prov = info.get("provenance") or {}
+        key = (
+            specimen_made_from(info),
+            specimen_repairs(info),
+            prov.get("n_particles"),
+            prov.get("n_bonds"),
+            prov.get("seed"),
+            info.get("kind"),
+        )
+        groups.setdefault(key, []).append(test)
+    out = []
+    for (made, repairs, n, m, seed, kind), tests in groups.items():
+        if kind == "function":
+            out.append(f"{', '.join(tests)}: {made}.")
+            continue
+        counts = (
+            f"{n} spheres, {m} bonds as built"
+            + (f" (packing seed {seed})" if seed is not None else "")
+            if n is not None
+            else "sphere and bond counts as built not recorded"
+        )
+        out.append(f"Specimen of {', '.join(tests)}: {made}; {counts}; surface repairs: {repairs}.")
+    return out
 
 
 def _response(run: Any, index: str) -> float | None:
@@ -69,39 +324,36 @@ def _response(run: Any, index: str) -> float | None:
     return float(v) if v is not None and math.isfinite(float(v)) else None
 
 
-def load(out_dir: str) -> CampaignData:
-    """Read the store of ``out_dir`` and build the tables and fits."""
-    from demcal.calibrate.campaign import build_summary
-    from demcal.calibrate.config import campaign_config_from_dict
-
-    with Store(out_dir, create=False) as st:
-        cfg_json = st.get_meta("config") or {}
-        stages = st.stages()
-        slots: dict[str, list[Any]] = {}
-        for s in st.slots():
-            slots.setdefault(s.stage, []).append(s)
-        base_dir = cfg_json.pop("base_dir", ".")
-        cfg = campaign_config_from_dict(cfg_json, base_dir)
-        summary = build_summary(st, cfg)
-        failures = [r for r in st.campaign_runs() if r.status == "failed"]
-        first_run = next(iter(st.campaign_runs()), None)
+def load(source: str | Path | CampaignResults) -> CampaignData:
+    """Read a campaign's results (a campaign folder, or the results the campaign handed over)
+    and build the tables and fits."""
+    res = source if isinstance(source, CampaignResults) else CampaignResults(source)
+    cfg = res.config
+    slots: dict[str, list[Any]] = {}
+    for s in res.slots():
+        slots.setdefault(s.stage, []).append(s)
+    runs = res.campaign_runs()
+    failures = [r for r in runs if r.status == "failed"]
+    first_run = next(iter(runs), None)
     data = CampaignData(
-        config=cfg.model_dump(mode="json"),
-        stages=stages,
+        config=cfg,
+        stages=res.stages(),
         slots=slots,
-        target=float(cfg.test.target_N),
-        summary=summary,
+        target=float(cfg["test"]["target_N"]),
+        summary=res.summary,
+        results=res,
     )
-    data.cfg = cfg  # type: ignore[attr-defined]
     _build(data, cfg, failures, first_run)
     return data
 
 
-def _build(data: CampaignData, cfg: Any, failures: list[Any], first_run: Any) -> None:
+def _build(data: CampaignData, cfg: dict[str, Any], failures: list[Any], first_run: Any) -> None:
     from demcal.doe.models import fit as doe_fit
 
     T = data.target
-    calib_index = cfg.test.index
+    calib_index = cfg["test"]["index"]
+    factors = cfg.get("factors") or {}
+    factor_names = [f for f in FACTORS if f in factors]
     tabs = data.tables
     # ------------------------------------------------------------------ Table 1, 2, 3
     rows = []
@@ -120,11 +372,13 @@ def _build(data: CampaignData, cfg: Any, failures: list[Any], first_run: Any) ->
     rows.append(
         {
             "group": "target",
-            "parameter": f"measured {calib_index} ({cfg.test.blade} blade)",
+            "parameter": f"measured {calib_index} ({cfg['test']['blade']} blade)",
             "value": T,
         }
     )
-    for k, v in (cfg.validation.measured.model_dump() or {}).items():
+    measured = (cfg.get("validation") or {}).get("measured") or {}
+    for k in sorted(measured, key=lambda k: (_MEASURED_ORDER + (k,)).index(k)):
+        v = measured[k]
         if v is not None:
             rows.append({"group": "validation (measured)", "parameter": k, "value": v})
     tabs.append(
@@ -143,22 +397,24 @@ def _build(data: CampaignData, cfg: Any, failures: list[Any], first_run: Any) ->
                     {
                         "factor": symbol(f),
                         "name": f,
-                        "low": cfg.factors[f].low,
-                        "high": cfg.factors[f].high,
-                        "base": cfg.factors[f].base,
+                        "low": factors[f]["low"],
+                        "high": factors[f]["high"],
+                        "base": factors[f].get("base"),
                     }
-                    for f in cfg.factor_names
+                    for f in factor_names
                 ]
             ),
         )
     )
-    lv = {f: cfg.factors[f].levels for f in cfg.factor_names if cfg.factors[f].levels}
+    lv = {f: factors[f]["levels"] for f in factor_names if factors[f].get("levels")}
     if lv:
         n = max(len(v) for v in lv.values())
         t3 = pd.DataFrame({"level": list(range(1, n + 1))})
         for f, v in lv.items():
             t3[f] = list(v) + [None] * (n - len(v))
         tabs.append(ReportTable("table3_levels", "Single-factor levels (cf. paper Table 3)", t3))
+    if data.results is not None:
+        tabs.append(specimen_table(data.results.specimens()))
     # ------------------------------------------------------------------ single factor
     d = data.decision("single_factor")
     if data.status("single_factor") == "done":
@@ -284,14 +540,15 @@ def _build(data: CampaignData, cfg: Any, failures: list[Any], first_run: Any) ->
             )
         )
         coding = {f: tuple(d["bracket"][f]) for f in names}
-        model = cfg.stages.box_behnken.model
+        bbd_cfg = cfg["stages"]["box_behnken"]
+        model = bbd_cfg["model"]
         fr = doe_fit(
             t7.rename(columns={"response_N": "F"}),
             names,
             "F",
             model=model,
             coding=coding,
-            reduce=cfg.stages.box_behnken.reduce,
+            reduce=bool(bbd_cfg["reduce"]),
         )
         data.fits["box_behnken"] = fr
         tabs.append(
@@ -349,43 +606,10 @@ def _build(data: CampaignData, cfg: Any, failures: list[Any], first_run: Any) ->
         )
     # ------------------------------------------------------------------ validation
     if data.status("validation") == "done":
-        rows = [
-            {
-                "test": t,
-                "index": r.get("index"),
-                "simulated": r["simulated"],
-                "measured": r["measured"],
-                "unit": "N",
-                "relative_error_percent": None if r["rel_error"] is None else 100 * r["rel_error"],
-            }
-            for t, r in val["tests"].items()
-        ]
-        label = {
-            "elastic_modulus": "virtual_elastic_modulus_MPa (lab Eq. 2)",
-            "elastic_modulus_slope": "virtual_elastic_modulus_slope_MPa (k L / S)",
-            "deformation_at_rupture": "deformation_at_rupture_mm",
-        }
-        for k, r in (val.get("compression_details") or {}).items():
-            rows.append(
-                {
-                    "test": "compression",
-                    "index": label.get(k, k),
-                    "simulated": r["simulated"],
-                    "measured": r["measured"],
-                    "unit": r["unit"],
-                    "relative_error_percent": (
-                        None if r["rel_error"] is None else 100 * r["rel_error"]
-                    ),
-                }
-            )
-        tabs.append(
-            ReportTable(
-                "table9_validation",
-                "Validation: shear with each blade and "
-                "compression, simulated vs measured (cf. paper Table 9)",
-                pd.DataFrame(rows),
-            )
-        )
+        tabs.append(validation_table(val, validation_order(cfg)))
+        details = compression_details_table(val)
+        if details is not None:
+            tabs.append(details)
     # ------------------------------------------------------------------ replicates
     groups = replicate_groups(data, calib_index)
     if groups:
