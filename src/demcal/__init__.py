@@ -11,7 +11,11 @@ Packages, one concern each (dependencies point one way, top to bottom):
                          pure statistics, imports no DEM
 - ``demcal.lab``         reduction of physical trials (paper Eqs 1–6) and texture-analyzer curves
 - ``demcal.calibrate``   calibration campaigns (stages, store, executors)
-- ``demcal.report``      figures, HTML/Markdown report, VTK export
+- ``demcal.results``     what a finished campaign holds, read-only (factor names, stage
+                         decisions, ``CampaignResults`` over a campaign folder): the ground
+                         that ``calibrate`` writes and ``report`` reads; imports neither
+- ``demcal.report``      figures, HTML/Markdown report, VTK export; reads ``demcal.results``,
+                         never ``demcal.calibrate``
 - ``demcal.cli``         the ``demcal`` command
 """
 
