@@ -165,6 +165,12 @@ class TestSection(_Strict):
     with one sphere, must tip onto its cut face. During settling only, PFC local damping
     ``settling_local_damping`` (default 0.5) removes the rocking and the ringing of the fresh
     bonds; loading uses ``simulation.local_damping`` (default 0, as EDEM).
+    ``settling_bonds``: ``"own"`` (default) settles the specimen with the run's own bonds;
+    ``"shared"`` settles it once with the bonds written in the experiment file (its ``[bonds]``
+    and preset, before any campaign or command-line change) and then forms the run's bonds on
+    that settled state, unloaded at the settled distances (EDEM's bond formation after the
+    particles have settled): one settling per packing instead of one per parameter set
+    (docs/experiments.md, "Shared settling").
     """
 
     __test__ = False  # not a pytest test class
@@ -184,6 +190,7 @@ class TestSection(_Strict):
     settling_energy_tolerance: float = Field(default=1e-6, gt=0.0)
     settling_local_damping: float = Field(default=0.5, ge=0.0, lt=1.0)
     bond_formation_time_s: float = Field(default=0.0, ge=0.0)
+    settling_bonds: Literal["own", "shared"] = "own"
     record_interval_mm: float = Field(default=0.01, gt=0.0)
     trigger_force_N: float = Field(default=0.049, gt=0.0)
     rupture_drop_fraction: float = Field(default=0.10, gt=0.0, lt=1.0)

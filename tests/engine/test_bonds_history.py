@@ -73,3 +73,38 @@ def test_rebuild_keeps_tangential_history():
         b._rebuild()  # forced rebuilds: history must be carried over
     assert np.array_equal(a.state.positions, b.state.positions)
     assert b.n_rebuilds > a.n_rebuilds
+
+
+def test_reformed_bonds_start_unloaded_at_the_settled_distances():
+    # a stretched 3-sphere chain: the old bonds carry force; reformed bonds start at the new
+    # distances (zero force), the broken one lives again, and the step follows the new stiffness
+    x = np.array([[0, 0, 0], [2.5e-3, 0, 0], [5.0e-3, 0, 0]])
+    st = ParticleState.create(x, 1e-3, contact_radius=1.3e-3, materials=TABLE)
+    sim = Simulation(st, TABLE, bonds=WEAK, gravity=(0, 0, 0))  # bonds formed at t = 0
+    sim.state.positions[2, 0] += 0.4e-3  # stretch the second bond beyond sigma_c
+    sim.state.velocities[2, 0] = 0.0
+    sim.run(steps=20)
+    assert sim.bonds.intact.tolist() == [True, False]
+    dt_bond = sim.dt_bond
+    stiff = BondParameters(4 * 1.438e8, 4 * 0.447e8, 2e4, 2e4, 1.0e-3)
+    # contact radius 1.6 mm reaches the (now 2.9 mm apart) second pair again
+    view = sim.reform_bonds(stiff, contact_radius=1.6e-3)
+    assert view.pairs.tolist() == [[0, 1], [1, 2]] and view.intact.all()
+    d = np.diff(sim.state.positions[:, 0])
+    assert np.allclose(view.length0, d, rtol=0, atol=0)
+    assert np.all(view.normal_force == 0.0)
+    assert np.allclose(sim.state.contact_radius, 1.6e-3)
+    # the same as bonds formed afresh on these positions: same step bound
+    fresh = ParticleState.create(
+        sim.state.positions.copy(), 1e-3, contact_radius=1.6e-3, materials=TABLE
+    )
+    ref = Simulation(fresh, TABLE, bonds=stiff, gravity=(0, 0, 0))
+    assert ref.bonds.pairs.tolist() == view.pairs.tolist()
+    assert sim.dt_bond == ref.dt_bond and sim.dt == ref.dt
+    assert sim.dt_bond < dt_bond  # stiffer bonds, shorter step
+    # at rest, unloaded and without gravity nothing moves
+    sim.state.velocities[:] = 0.0
+    sim.state.angular_velocities[:] = 0.0
+    x0 = sim.state.positions.copy()
+    sim.run(steps=50)
+    assert np.array_equal(sim.state.positions, x0)

@@ -517,6 +517,33 @@ class Simulation:
         )
         return self.bonds
 
+    def reform_bonds(
+        self, params: BondParameters, pairs: Any = None, contact_radius: Any = None
+    ) -> BondView:
+        """Replace every bond (intact or broken) by bonds formed now with ``params``.
+
+        ``contact_radius`` (m, scalar or one per sphere) replaces the spheres' contact radii
+        first. The new bonds join the given (M, 2) ``pairs`` or (None) every pair whose contact
+        spheres overlap at the current positions, and start unloaded at the current centre
+        distance (as :meth:`form_bonds`);
+        the time step is chosen again for their stiffness. Used to start a test from a settled
+        state shared by bond parameter sets: the specimen settles once, then each parameter set
+        forms its bonds on it (EDEM's bond formation time after the particles have settled).
+        """
+        if not isinstance(params, BondParameters):
+            raise ParameterError("params", type(params).__name__, "a BondParameters")
+        st = self.state
+        if contact_radius is not None:
+            cr = np.broadcast_to(np.asarray(contact_radius, dtype=float), (st.n,)).copy()
+            if not (np.all(np.isfinite(cr)) and np.all(cr > 0.0)):
+                raise ParameterError("contact_radius", contact_radius, "> 0 m for every sphere")
+            st.contact_radius[:] = cr
+        self.bond_params = params
+        self.bond_formation_time = None
+        self._bonds_formed = False
+        self._init_bond_arrays()
+        return self.form_bonds(pairs)
+
     @property
     def bonds(self) -> BondView:
         """The bonds (see :class:`BondView`)."""

@@ -313,6 +313,27 @@ def new_simulation(
     return sim
 
 
+def reform_bonds(sim: Any, spec: Any, bonds: Any) -> None:
+    """Replace the bonds of a settled simulation of ``spec`` by ``spec``'s own bond list with
+    ``bonds`` (and its contact radii), formed unloaded at the settled positions; the spheres
+    are in the engine's (Morton) order of :func:`new_simulation`."""
+    from demcal.engine import spatial_order
+
+    radius = np.asarray(spec.radius, dtype=np.float64)
+    if sim.state.n != radius.shape[0]:
+        raise ParameterError(
+            "test.settling_bonds",
+            "shared",
+            f"a settled state of the same {radius.shape[0]} spheres (it has {sim.state.n}: "
+            "spheres left during settling); use settling_bonds = 'own'",
+        )
+    perm = spatial_order(spec.positions, 2.0 * float(np.mean(radius)))
+    inv = np.empty_like(perm)
+    inv[perm] = np.arange(len(perm), dtype=np.int64)
+    rc = np.broadcast_to(np.asarray(spec.contact_radius, dtype=np.float64), radius.shape)[perm]
+    sim.reform_bonds(bonds, pairs=inv[np.asarray(spec.bonds, dtype=np.int64)], contact_radius=rc)
+
+
 _ENGINE_FP: str | None = None
 
 

@@ -188,7 +188,15 @@ class VirtualTest(ABC):
         base = ad.base_mesh(cfg, spec)
         gravity = (0.0, 0.0, -cfg.si.gravity)
 
-        key = self._settle_key(spec, bonds, scale)
+        # what settles: the run's own bonds, or (settling_bonds = "shared") the file's
+        ref = self._settling_reference()
+        if ref is cfg:
+            settle_spec, settle_bonds = spec, bonds
+        else:
+            rc_ref = ref.si.contact_radius
+            settle_spec = spec if rc_ref is None else spec.with_contact_radius(rc_ref * scale)
+            settle_bonds = ad.bond_parameters(ref, scale)
+        key = self._settle_key(settle_spec, settle_bonds, scale, ref)
         tmpdir = None
         if cfg.simulation.use_cache:
             ckpt = self.cache_dir / "settled" / f"{key}.npz"
@@ -200,7 +208,7 @@ class VirtualTest(ABC):
         if reused:
             log.info("reusing settled state %s", ckpt)
         else:
-            sim = ad.new_simulation(cfg, spec, table, [base], bonds, gravity)
+            sim = ad.new_simulation(ref, settle_spec, table, [base], settle_bonds, gravity)
             settle_info = self._settle(sim, progress)
             ckpt.parent.mkdir(parents=True, exist_ok=True)
             tmp = ckpt.with_name(f"{ckpt.stem}.{os.getpid()}.tmp.npz")
@@ -240,6 +248,8 @@ class VirtualTest(ABC):
         )
         if tmpdir is not None:
             tmpdir.cleanup()
+        if ref is not cfg:  # the run's own bonds, formed on the shared settled state
+            ad.reform_bonds(sim, spec, bonds)
 
         duration = travel / v
         interval = cfg.si.record_interval_distance / v
@@ -295,6 +305,9 @@ class VirtualTest(ABC):
                 "settled_kinetic_energy_J": ke_settled,
                 "end_gap_m": getattr(self, "end_gap", None),
                 "settling": settle_info,
+                "settling_bonds": cfg.test.settling_bonds,
+                # the bonds the specimen settled with when they were not the run's own
+                "settling_reference_bonds": None if ref is cfg else ref.bonds.model_dump(),
             }
         )
         result.snapshots = snaps
@@ -340,8 +353,28 @@ class VirtualTest(ABC):
             log.warning("settling did not converge within %.3g s: %s", t.settling_max_time_s, info)
         return info
 
-    def _settle_key(self, spec: Any, bonds: Any, scale: float) -> str:
+    def _settling_reference(self) -> ExperimentConfig:
+        """The config the specimen settles with: the run's own (``settling_bonds = "own"``,
+        or when nothing differs), else the run's config with the bond settings of the
+        experiment file as written (its ``[bonds]`` and preset), so every parameter set of a
+        campaign shares one settled state per packing."""
         cfg = self.config
+        if cfg.test.settling_bonds != "shared" or not cfg.source or not Path(cfg.source).is_file():
+            return cfg
+        from demcal.config import load_experiment_config
+
+        written = load_experiment_config(cfg.source, preset=cfg.preset_name).bonds
+        changes = {
+            f"bonds.{k}": getattr(written, k)
+            for k in type(written).model_fields
+            if getattr(written, k) != getattr(cfg.bonds, k)
+        }
+        return cfg.with_parameters(changes) if changes else cfg
+
+    def _settle_key(
+        self, spec: Any, bonds: Any, scale: float, cfg: ExperimentConfig | None = None
+    ) -> str:
+        cfg = self.config if cfg is None else cfg
         pairs = cfg.interaction_table()
         mat = cfg.specimen.material
         parts = {
