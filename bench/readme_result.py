@@ -2,8 +2,8 @@
 
 ::
 
-    .venv/bin/demcal run examples/ftb_quick.toml --out runs/ftb_quick   # the main job (minutes)
-    .venv/bin/python bench/readme_result.py runs/ftb_quick              # this script
+    .venv/bin/demcal run examples/ftb_calibration.toml --out runs/ftb_calibration  # main job
+    .venv/bin/python bench/readme_result.py runs/ftb_calibration  # this script
 
 or ``bench/readme_result.py --run`` to do both. It reads ``DIR/summary.json`` (never re-computes a
 number), copies one figure of the campaign's report (the calibrated model's shear curves with each
@@ -30,7 +30,7 @@ FIGURE = ROOT / "docs" / "figures" / "readme_result.png"
 START = "<!-- what-you-get:start -->"
 END = "<!-- what-you-get:end -->"
 ANCHOR = "## What is where"
-CAMPAIGN = "examples/ftb_quick.toml"
+CAMPAIGN = "examples/ftb_calibration.toml"
 
 LABELS = {
     "contact_radius_mm": ("contact radius x1", "mm"),
@@ -74,8 +74,8 @@ def section(s: dict[str, Any], figure: str | None, out_dir: str) -> str:
         f"{s.get('runs_total')} runs ({s.get('runs_failed')} failed), "
         f"{s.get('wall_time_s', 0.0) / 60:.1f} min. Written by `bench/readme_result.py` from that "
         f"folder's `summary.json` on {_dt.date.today().isoformat()} at commit {_commit()}; rerun "
-        "both when the model changes. The quick fidelity shows the workflow, not the paper's "
-        "calibration.",
+        "both when the model changes. The model is the paper-size bulb (1,272-sphere half bulb "
+        "in shear, 2,532 spheres in compression) with the blade at 40 x the lab's speed.",
         "",
     ]
     reached = s.get("target_reached")
@@ -95,10 +95,24 @@ def section(s: dict[str, Any], figure: str | None, out_dir: str) -> str:
         name, unit = LABELS.get(k, (k, ""))
         lines.append(f"| {name} | {_g(v)} | {unit} |")
     lines.append(f"| predicted by the response surface | {_g(s.get('predicted_N'))} | N |")
-    lines.append(f"| confirmation run(s), mean | {_g(s.get('simulated_N'))} | N |")
+    conf = s.get("confirmation_scatter") or {}
+    n_conf = conf.get("n")
+    lines.append(
+        f"| confirmation run(s), mean{f' of {n_conf} packings' if n_conf else ''} "
+        f"| {_g(s.get('simulated_N'))} | N |"
+    )
+    if conf.get("ci95"):
+        lo, hi = conf["ci95"]
+        lines.append(f"| its 95 % confidence interval | {_g(lo)} to {_g(hi)} | N |")
     if s.get("relative_error") is not None:
         lines.append(
             f"| relative error E = \\|F1 − F2\\|/F1 | {100 * s['relative_error']:.1f} | % |"
+        )
+    rep = s.get("replicate_scatter") or {}
+    if rep.get("cv_percent") is not None:
+        lines.append(
+            f"| replicate scatter at the design centre ({rep['n']} packings), CV "
+            f"| {rep['cv_percent']:.1f} | % |"
         )
     lines.append("")
     val = s.get("validation") or {}
@@ -135,7 +149,7 @@ def update_readme(text: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("dir", nargs="?", default="runs/ftb_quick", help="campaign folder")
+    ap.add_argument("dir", nargs="?", default="runs/ftb_calibration", help="campaign folder")
     ap.add_argument("--run", action="store_true", help=f"run {CAMPAIGN} into DIR first")
     args = ap.parse_args(argv)
     out = Path(args.dir)

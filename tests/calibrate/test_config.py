@@ -130,7 +130,10 @@ def test_cli_refuses_bad_config_without_traceback(tmp_path):
 STRENGTHS = ("critical_normal_stress_Pa", "critical_shear_stress_Pa")
 
 
-@pytest.mark.parametrize("name", ["ftb_paper.toml", "ftb_quick.toml", "ftb_paper_replication.toml"])
+@pytest.mark.parametrize(
+    "name",
+    ["ftb_calibration.toml", "ftb_paper.toml", "ftb_quick.toml", "ftb_paper_replication.toml"],
+)
 def test_examples_parse(name):
     from demcal.calibrate.ranges import strength_range_warnings
 
@@ -146,7 +149,7 @@ def test_examples_parse(name):
         assert (cfg.factors[f].low, cfg.factors[f].high) == (lo, hi)
         assert set(cfg.factors[f].levels) <= set(PAPER_LEVELS[f])
         assert cfg.factors[f].base == PAPER_LEVELS[f][2]  # Table 3 level 3
-    if name != "ftb_quick.toml":
+    if name not in ("ftb_quick.toml", "ftb_calibration.toml"):  # three levels each
         assert all(
             cfg.factors[f].levels == PAPER_LEVELS[f]
             for f in PAPER_LEVELS
