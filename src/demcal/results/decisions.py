@@ -24,11 +24,27 @@ def decision_line(name: str, d: dict[str, Any] | None) -> str:
         return f"{d.get('why', '')}; bracket {br}"
     if name == "box_behnken" and "fit" in d:
         fs = d["fit"].get("fit", {})
-        return f"{d['kind']}: R² = {_g(fs.get('r2'))}, std. dev. {_g(fs.get('std_dev'))} N"
+        s = f"{d['kind']}: R² = {_g(fs.get('r2'))}, std. dev. {_g(fs.get('std_dev'))} N"
+        rep = d.get("replicate_scatter") or {}
+        if rep.get("cv_percent") is not None:
+            s += f"; centre replicates CV {rep['cv_percent']:.1f} % (n = {rep['n']})"
+        return s
     if name == "optimization" and "calibrated" in d:
         s = f"predicted {_g(d.get('predicted_N'))} N"
         if d.get("simulated_N") is not None:
             s += f", confirmation {_g(d['simulated_N'])} N (E = {100 * d['relative_error']:.2f} %)"
+            ci = (d.get("confirmation_scatter") or {}).get("ci95")
+            if ci:
+                n = d["confirmation_scatter"]["n"]
+                s += f", 95 % interval of the mean of {n} packings {_g(ci[0])} to {_g(ci[1])} N"
+        noise = d.get("noise") or {}
+        if noise.get("target_band_N") is not None:
+            s += (
+                f"; replicate noise s = {_g(noise['std_N'])} N ({noise['source']}): differences "
+                f"below {_g(noise['least_difference_N'])} N between two runs are noise, and the "
+                f"mean of {noise['n_confirm']} packings resolves the target to "
+                f"± {_g(noise['target_band_N'])} N"
+            )
         return s
     if name == "validation" and "tests" in d:
         return "; ".join(
