@@ -40,3 +40,34 @@ def test_find_pairs_of_one_or_no_sphere() -> None:
     assert ptr.tolist() == [0, 0] and cj.size == 0
     ptr, cj = find_pairs(np.zeros((0, 3)), np.zeros(0), 0.0)
     assert ptr.tolist() == [0] and cj.size == 0
+
+
+def test_the_automatic_skin_grows_under_fast_spheres_and_changes_no_number():
+    from demcal.engine import ParticleState, Simulation
+    from demcal.engine.simulation import SKIN_MAX_FRACTION
+    from demcal.materials import Interaction, Material, MaterialTable
+
+    table = MaterialTable(
+        [Material("FTB", 7.93e6, 0.373, 1040.0)], {("FTB", "FTB"): Interaction(0.366, 0.5, 0.05)}
+    )
+
+    def run(skin):
+        # a resting row of touching spheres and one sphere shot along it at 3 m/s, 0.5 mm off
+        # the row's axis, so it grazes every sphere it passes (contacts found on the fly)
+        g = np.arange(12) * 2.0e-3
+        x = np.c_[g, np.zeros(12), np.zeros(12)]
+        x = np.vstack([x, [-6e-3, 1.9e-3, 0.0]])
+        v = np.zeros_like(x)
+        v[-1, 0] = 3.0
+        st = ParticleState.create(x, 1e-3, materials=table, velocities=v)
+        sim = Simulation(st, table, gravity=(0, 0, 0), skin=skin)
+        sim.run(steps=3000)
+        return sim
+
+    auto = run(None)
+    fixed = run(0.3e-3)
+    assert auto.skin > 0.3e-3 and auto.skin <= SKIN_MAX_FRACTION * 1e-3
+    assert auto.n_rebuilds < fixed.n_rebuilds
+    for a in ("positions", "velocities", "angular_velocities"):
+        assert np.array_equal(getattr(auto.state, a), getattr(fixed.state, a))
+    assert np.any(auto.state.velocities[:12] != 0.0)  # it did hit the row

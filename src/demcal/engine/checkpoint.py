@@ -120,6 +120,7 @@ def save_checkpoint(sim: Simulation, path: str | Path) -> Path:
         c_out=sim._c_out,
         c_act=sim._c_act,
         w_act=sim._w_act,
+        skin_max=np.array(sim.skin_max),
     )
     bp = sim.bond_params
     if bp is not None:
@@ -222,6 +223,8 @@ def load_checkpoint(
         sim.particle_ids = z["particle_ids"].astype(_I64)
         sim.n_bonds_removed = int(z["n_bonds_removed"])
         sim.removed = json.loads(str(z["removed"]))
+    # the automatic skin goes on adapting (older checkpoints: the saved skin, fixed)
+    sim.skin_max = float(z["skin_max"]) if "skin_max" in z else sim.skin
     sim._bonds_formed = bool(sc[11])
     sim.bond_formation_time = None if math.isnan(sc[10]) else float(sc[10])
     if "dt" not in overrides and "dt_fraction" not in overrides:

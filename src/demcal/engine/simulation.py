@@ -57,6 +57,12 @@ NORMAL_DAMPING = ("clipped", "unclipped")
 ROLLING_MODELS = ("cdt", "epsd")
 
 
+#: the automatic Verlet skin grows when lists last fewer steps than this ...
+SKIN_GROW_STEPS = 25
+#: ... up to this many smallest radii (docs/engine.md, "Neighbour lists")
+SKIN_MAX_FRACTION = 1.2
+
+
 @dataclass
 class BondView:
     """The bonds of a simulation (arrays are live views, do not modify).
@@ -97,8 +103,11 @@ class Simulation:
     dt: time step (s); None = ``dt_fraction`` × min(Rayleigh step, bond limit). A dt above the
         stable limit min(Rayleigh, bond) is refused.
     dt_fraction: fraction of the limit used when dt is None, 0 < f <= 1.
-    skin: Verlet skin (m), default 0.3 R_min; lists are rebuilt when a sphere or wall would move
-        more than skin/2 since the last build.
+    skin: Verlet skin (m); lists are rebuilt when a sphere or wall would move more than skin/2
+        since the last build. Default (None): 0.3 R_min, grown ×1.5 at a rebuild that comes
+        less than ``SKIN_GROW_STEPS`` steps after the previous one, up to
+        ``SKIN_MAX_FRACTION`` R_min (fragments flying off a broken specimen; the contacts found
+        are the same, only the lists are longer: results do not change). A given skin is fixed.
     local_damping: PFC local damping α in [0, 1) (0 = off, the default; EDEM has none).
     domain: ((xmin, ymin, zmin), (xmax, ymax, zmax)) m; a sphere leaving it stops the run.
         Default: the box around the spheres and walls, grown by its largest size on each side.
@@ -224,6 +233,9 @@ class Simulation:
         self.skin = 0.3 * rmin if skin is None else float(skin)
         if not (self.skin > 0.0 and math.isfinite(self.skin)):
             raise ParameterError("skin", skin, "skin > 0 (m)")
+        #: the largest skin the automatic one may grow to (= skin when it was given)
+        self.skin_max = SKIN_MAX_FRACTION * rmin if skin is None else self.skin
+        self._last_build_step: int | None = None
         self._user_dt = None if dt is None else float(dt)
         if self._user_dt is not None and not (self._user_dt > 0.0):
             raise ParameterError("dt", dt, "dt > 0 (s) or None for the automatic step")
@@ -420,6 +432,10 @@ class Simulation:
 
     # ------------------------------------------------------------------ neighbour lists
     def _rebuild(self) -> None:
+        last = self._last_build_step
+        if last is not None and self.skin < self.skin_max and self.step - last < SKIN_GROW_STEPS:
+            self.skin = min(1.5 * self.skin, self.skin_max)
+        self._last_build_step = self.step
         with Threads(self._threads_now()):
             self._rebuild_lists()
 
