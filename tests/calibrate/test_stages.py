@@ -48,6 +48,15 @@ def test_significance_rule_and_fallback():
     assert sig == ["a", "c"] and "largest |t|" in why
 
 
+def test_significant_factors_capped_at_the_largest_t():
+    p = {"a": 0.001, "b": 0.01, "c": 0.02, "d": 0.04, "e": 0.5}
+    t = {"a": 9.0, "b": -6.0, "c": 7.0, "d": 2.5, "e": 0.3}
+    sig, why = rules.significant_factors(p, t, 0.05, 3, max_count=3)
+    assert sig == ["a", "c", "b"]  # four reach p < 0.05; the three largest |t| go on
+    assert "d also significant but held at the base level" in why
+    assert rules.significant_factors(p, t, 0.05, 3)[0] == ["a", "c", "b", "d"]
+
+
 def test_calibration_interval_of_a_linear_band():
     # F(u) = 30 + 10 u with a band of +-1 N: the target 37.6 lies inside for u in [0.66, 0.86]
     def ci(X):
@@ -110,6 +119,29 @@ def test_campaign_finds_the_exact_target_of_a_quadratic(tmp_path):
     assert v["shear_oblique"]["simulated"] == pytest.approx(1.2 * T, abs=1e-5)
     assert v["compression"]["rel_error"] == pytest.approx(abs(3 * T - 110) / 110, abs=1e-6)
     assert s["runs_failed"] == 0
+
+
+def test_validation_runs_go_with_the_confirmation_and_are_not_run_again(tmp_path):
+    from demcal.calibrate.campaign import _NoProgress
+
+    class Record(_NoProgress):
+        def __init__(self):
+            self.started = {}
+
+        def stage_started(self, name, n_runs, n_todo):
+            self.started[name] = (n_runs, n_todo)
+
+    cfg = campaign_config_from_dict(analytic_config())
+    rec = Record()
+    s = Campaign(cfg, tmp_path, progress=rec).run()
+    # the confirmation batch ran the three validation runs too (the flat blade's is the
+    # confirmation's first packing): the validation stage found all four done
+    assert rec.started["validation"] == (4, 0)
+    with Store(tmp_path) as st:
+        assert st.stages()["validation"][0] == "done"
+        n_conf = len(st.stages()["optimization"][1]["confirmation"])
+    assert rec.started["optimization"][1] == n_conf + 3
+    assert set(s["validation"]) == {"shear_flat", "shear_arc", "shear_oblique", "compression"}
 
 
 def test_resume_and_changed_config_reuse_runs(tmp_path):

@@ -201,7 +201,7 @@ class Campaign:
             elif st.screening.significant is not None:
                 k = len(st.screening.significant)
             else:
-                k = min(3, k_screen)
+                k = min(st.screening.max_significant or 3, k_screen)
             edges = {1: 2, 2: 8}.get(k, 2 * k * (k - 1) if k != 3 else 12)
             nc = st.box_behnken.center_points
             if "center" in c.campaign.replicate_at:
@@ -312,30 +312,41 @@ class Campaign:
             self.store = None
 
     # ------------------------------------------------------------------ evaluate points
-    def evaluate(self, stage: str, points: Sequence[Point]) -> list[dict[str, Any] | None]:
-        """Indices of each point (None where the run failed), running what is not stored yet."""
+    def evaluate(
+        self,
+        stage: str,
+        points: Sequence[Point],
+        ahead: Sequence[tuple[str, Sequence[Point]]] = (),
+    ) -> list[dict[str, Any] | None]:
+        """Indices of each point (None where the run failed), running what is not stored yet.
+
+        ``ahead``: (stage, points) a later stage will ask for and that do not depend on these
+        results; they are requested in the store and run in the same batch, first (so a long run
+        of theirs does not end the batch alone on one worker), and the later stage finds them
+        done."""
         store = self.store
         assert store is not None
-        reqs = []
-        for i, p in enumerate(points):
-            task, params, inputs = self.resolver.task(p.test, p.values, p.seed)
-            run, _ = store.request(
-                stage=stage,
-                label=p.label,
-                test=p.test,
-                replicate=p.replicate,
-                params=params,
-                inputs=inputs,
-                seed=p.seed,
-                ord=i,
-            )
-            reqs.append((p, run, task))
         todo: dict[int, Any] = {}
         labels: dict[int, str] = {}
-        for p, run, task in reqs:
-            if run.status == "pending" and run.id not in todo:
-                todo[run.id] = task
-                labels[run.id] = p.label
+        reqs = []
+        for group, (st_name, pts) in enumerate([*ahead, (stage, points)]):
+            for i, p in enumerate(pts):
+                task, params, inputs = self.resolver.task(p.test, p.values, p.seed)
+                run, _ = store.request(
+                    stage=st_name,
+                    label=p.label,
+                    test=p.test,
+                    replicate=p.replicate,
+                    params=params,
+                    inputs=inputs,
+                    seed=p.seed,
+                    ord=i,
+                )
+                if group == len(ahead):
+                    reqs.append((p, run, task))
+                if run.status == "pending" and run.id not in todo:
+                    todo[run.id] = task
+                    labels[run.id] = p.label if st_name == stage else f"{st_name} {p.label}"
         self.progress.stage_started(stage, len({r.id for _, r, _ in reqs}), len(todo))
         if todo:
             self._execute(stage, todo, labels)
@@ -547,7 +558,9 @@ class Campaign:
         if sc.significant is not None:
             sig, why = list(sc.significant), "significant factors given by hand"
         else:
-            sig, why = rules.significant_factors(pv, tv, sc.alpha, sc.fallback_count)
+            sig, why = rules.significant_factors(
+                pv, tv, sc.alpha, sc.fallback_count, sc.max_significant
+            )
         centre_y = [v for v in y[design.n_runs :] if v is not None]
         d = {
             "design": design.to_dict(),
@@ -786,7 +799,14 @@ class Campaign:
             n = self._replicated("optimum")
             seed = c.campaign.seed
             pts = [Point("optimum", calibrated, self.calib_test, r, seed + r) for r in range(n)]
-            res = self.evaluate("optimization", pts)
+            ahead = []
+            if c.stages.validation.enabled and c.stages.validation.parameters is None:
+                # the validation runs need only the calibrated point: run them with these
+                vp = sorted(
+                    self._validation_points(calibrated), key=lambda p: p.test != "compression"
+                )
+                ahead.append(("validation", vp))  # the long whole-bulb compression first
+            res = self.evaluate("optimization", pts, ahead=ahead)
             ys = [self._response(r) for r in res]
             ok = [v for v in ys if v is not None]
             d["confirmation"] = ys
@@ -832,8 +852,7 @@ class Campaign:
             calibrated = self.decisions["optimization"]["calibrated"]
             src = "from the optimisation"
         tests = validation_tests(c)
-        seed = c.campaign.seed
-        pts = [Point(t, calibrated, t, 0, seed) for t in tests]
+        pts = self._validation_points(calibrated)
         res = self.evaluate("validation", pts)
         meas = c.validation.measured
         table = {}
@@ -853,6 +872,11 @@ class Campaign:
                 res[tests.index("compression")], calibrated
             )
         self._decide("validation", "done", decision)
+
+    def _validation_points(self, calibrated: dict[str, float]) -> list[Point]:
+        """One run per validation test at the calibrated parameters (campaign seed)."""
+        seed = self.cfg.campaign.seed
+        return [Point(t, calibrated, t, 0, seed) for t in validation_tests(self.cfg)]
 
     def _compression_details(
         self, ind: dict[str, Any] | None, calibrated: dict[str, float]

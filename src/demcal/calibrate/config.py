@@ -199,6 +199,11 @@ class ScreeningStage(_Strict):
     levels: Literal["single_factor", "ranges"] | dict[str, list[float]] = "single_factor"
     #: when no factor reaches p < alpha, the number with the largest |t| taken on
     fallback_count: int = Field(3, ge=1)
+    #: at most this many significant factors (largest |t| first) go on to the steepest ascent
+    #: and the response surface, the others held at their base level (the paper carried three;
+    #: a Box–Behnken design of k factors has 2k(k − 1) + centre runs: 12 for 3, 24 for 4,
+    #: 40 for 5); None: every significant factor
+    max_significant: int | None = Field(None, ge=1)
     #: the significant factors by hand (used when this stage is skipped)
     significant: list[str] | None = None
 

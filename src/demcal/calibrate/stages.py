@@ -131,14 +131,23 @@ def significant_factors(
     t_values: Mapping[str, float | None],
     alpha: float,
     fallback_count: int,
+    max_count: int | None = None,
 ) -> tuple[list[str], str]:
     """Factors with p < α (ordered by |t|, largest first) and the reason; when none reaches α,
-    the ``fallback_count`` with the largest |t|."""
+    the ``fallback_count`` with the largest |t|; at most ``max_count`` (the largest |t|)."""
     finite_t = {f: abs(t) for f, t in t_values.items() if t is not None and math.isfinite(t)}
     order = sorted(finite_t, key=lambda f: -finite_t[f])
     sig = [f for f in order if p_values.get(f) is not None and p_values[f] < alpha]
     if sig:
-        return sig, f"p < alpha = {alpha:g} in the first-order fit of the screening design"
+        why = f"p < alpha = {alpha:g} in the first-order fit of the screening design"
+        if max_count is not None and len(sig) > max_count:
+            held = sig[max_count:]
+            sig = sig[:max_count]
+            why += (
+                f"; the {max_count} with the largest |t| go on (screening.max_significant), "
+                f"{', '.join(held)} also significant but held at the base level"
+            )
+        return sig, why
     fb = order[:fallback_count]
     return fb, (
         f"no factor reached p < alpha = {alpha:g}; the {len(fb)} with the largest |t| were taken"
