@@ -63,7 +63,8 @@ def test_rebuild_keeps_tangential_history():
             x, 1e-3, materials=TABLE, velocities=rng.normal(0, 0, x.shape) + [0.05, 0, -0.2]
         )
         floor = TriangleMesh.rectangle((0, 0, 0), (0, 0, 1), (0.05, 0.05), "steel", name="floor")
-        return Simulation(st, TABLE, walls=[floor])
+        # a fixed skin: forced rebuilds close together would grow the automatic one
+        return Simulation(st, TABLE, walls=[floor], skin=0.3e-3)
 
     a = make()
     a.run(steps=4000)
