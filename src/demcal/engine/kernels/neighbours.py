@@ -106,8 +106,9 @@ def find_pairs(x, reach, extra):
                                 cap *= 2
                                 nj = np.empty(cap, dtype=np.int64)
                                 ni = np.empty(cap, dtype=np.int64)
-                                nj[:m] = tmp_j[:m]
-                                ni[:m] = tmp_i[:m]
+                                for q in range(m):  # (a loop: a slice copy compiles
+                                    nj[q] = tmp_j[q]  # Numba's shape-error machinery, ~5 s)
+                                    ni[q] = tmp_i[q]
                                 tmp_j = nj
                                 tmp_i = ni
                             tmp_j[m] = j
