@@ -80,21 +80,32 @@ def _checked_value(cfg: CampaignConfig, stages: Stages) -> tuple[float | None, i
     return None, 0, None
 
 
+#: where replicate packings are stored, (stage, decision key), in two orders of preference
+_CONFIRMATION_FIRST = (
+    ("optimization", "confirmation"),
+    ("box_behnken", "centre_responses"),
+    ("screening", "centre_responses"),
+)
+_CENTRE_FIRST = (*_CONFIRMATION_FIRST[1:], _CONFIRMATION_FIRST[0])
+
+
+def _first_scatter(
+    stages: Stages, sources: Iterable[tuple[str, str]]
+) -> tuple[float | None, int, str | None]:
+    """Sample std. dev. and count of the first source with two or more replicates."""
+    for stage, key in sources:
+        s, n = _std(_decision(stages, stage).get(key) or [])
+        if s is not None:
+            return s, n, f"{stage} replicates"
+    return None, 0, None
+
+
 def target_tolerance(cfg: CampaignConfig, stages: Stages, n_runs: int = 1) -> dict[str, Any]:
     """The band around the target within which it counts as reached (module docstring), N,
     with its parts."""
     target = float(cfg.test.target_N)
     s_meas = cfg.test.target_std_error_N
-    s_model, n_model, source = None, 0, None
-    for stage, key in (
-        ("optimization", "confirmation"),
-        ("box_behnken", "centre_responses"),
-        ("screening", "centre_responses"),
-    ):
-        s, n = _std(_decision(stages, stage).get(key) or [])
-        if s is not None:
-            s_model, n_model, source = s, n, f"{stage} replicates"
-            break
+    s_model, n_model, source = _first_scatter(stages, _CONFIRMATION_FIRST)
     n = max(1, int(n_runs))
     var = (s_meas or 0.0) ** 2 + ((s_model or 0.0) ** 2) / n
     band = COVERAGE * math.sqrt(var)
@@ -289,15 +300,7 @@ def model_noise(stages: Stages) -> tuple[float | None, int, str | None]:
     """The model's replicate scatter s (N), its number of packings and where it was measured:
     the Box–Behnken centre replicates, else the screening centre replicates, else the
     confirmation replicates (the packings differ only in their seed)."""
-    for stage, key in (
-        ("box_behnken", "centre_responses"),
-        ("screening", "centre_responses"),
-        ("optimization", "confirmation"),
-    ):
-        s, n = _std(_decision(stages, stage).get(key) or [])
-        if s is not None:
-            return s, n, f"{stage} replicates"
-    return None, 0, None
+    return _first_scatter(stages, _CENTRE_FIRST)
 
 
 def check_below_noise(

@@ -52,7 +52,13 @@ import numpy as np
 
 from demcal import __version__
 from demcal.errors import InputFileError
-from demcal.results.campaign import DB_NAME, RunRecord, Slot, run_from_row  # read side
+from demcal.results.campaign import (  # the read side
+    DB_NAME,
+    RunRecord,
+    Slot,
+    load_curve,
+    run_from_row,
+)
 
 STATUSES = ("pending", "running", "done", "failed")
 
@@ -303,13 +309,7 @@ class Store:
         return [self._decode(r) for r in rows]
 
     def load_curve(self, run: RunRecord) -> dict[str, np.ndarray] | None:
-        if not run.curve_path:
-            return None
-        p = self.dir / run.curve_path
-        if not p.is_file():
-            return None
-        with np.load(p, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+        return load_curve(self.dir, run)
 
     # ------------------------------------------------------------------ slots
     def clear_slots(self, stage: str) -> None:

@@ -31,6 +31,17 @@ DB_NAME = "campaign.sqlite"
 SUMMARY_NAME = "summary.json"
 
 
+def load_curve(campaign_dir: Path, run: RunRecord) -> dict[str, np.ndarray] | None:
+    """The force curve a run stored in ``campaign_dir`` (arrays by name), or None."""
+    if not run.curve_path:
+        return None
+    p = Path(campaign_dir) / run.curve_path
+    if not p.is_file():
+        return None
+    with np.load(p, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
 @dataclass(frozen=True)
 class RunRecord:
     """One row of ``runs``, decoded."""
@@ -180,13 +191,7 @@ class CampaignResults:
 
     def load_curve(self, run: RunRecord) -> dict[str, np.ndarray] | None:
         """The force curve of a finished run (arrays by name), or None when it has none."""
-        if not run.curve_path:
-            return None
-        p = self.dir / run.curve_path
-        if not p.is_file():
-            return None
-        with np.load(p, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+        return load_curve(self.dir, run)
 
     # ------------------------------------------------------------------ the config, read
     def path(self, rel: str) -> Path:
