@@ -536,16 +536,10 @@ class Simulation:
     def reform_bonds(
         self, params: BondParameters, pairs: Any = None, contact_radius: Any = None
     ) -> BondView:
-        """Replace every bond (intact or broken) by bonds formed now with ``params``.
-
-        ``contact_radius`` (m, scalar or one per sphere) replaces the spheres' contact radii
-        first. The new bonds join the given (M, 2) ``pairs`` or (None) every pair whose contact
-        spheres overlap at the current positions, and start unloaded at the current centre
-        distance (as :meth:`form_bonds`);
-        the time step is chosen again for their stiffness. Used to start a test from a settled
-        state shared by bond parameter sets: the specimen settles once, then each parameter set
-        forms its bonds on it (EDEM's bond formation time after the particles have settled).
-        """
+        """Replace every bond (intact or broken) by bonds formed now with ``params``, between
+        ``pairs`` ((M, 2), or None: overlapping contact spheres), unloaded at the current
+        distances, after setting ``contact_radius`` (m) if given; the step is chosen anew. A
+        state settled once then serves every bond parameter set (docs/experiments.md)."""
         if not isinstance(params, BondParameters):
             raise ParameterError("params", type(params).__name__, "a BondParameters")
         st = self.state
