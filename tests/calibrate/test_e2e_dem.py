@@ -22,6 +22,7 @@ import pytest
 from demcal.calibrate.campaign import Campaign
 from demcal.calibrate.config import campaign_config_from_dict
 from demcal.calibrate.store import Store
+from demcal.cli.campaign import EXIT_TARGET_NOT_REACHED
 
 from .conftest import write_toml
 from .test_cli import _count, _wait, _worker_pids
@@ -173,8 +174,11 @@ def test_tiny_dem_kill_resume_and_dask(tmp_path):
     assert died
     t0 = time.monotonic()
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
-    assert res.returncode == 0, res.stdout + res.stderr
+    # finished: 0 with the target reached, 3 without (this ~60-sphere model scatters too much
+    # to promise the target; the exit code must agree with the summary)
+    assert res.returncode in (0, EXIT_TARGET_NOT_REACHED), res.stdout + res.stderr
     s = json.loads((out / "summary.json").read_text())
+    assert (res.returncode == 0) == s["target_reached"]
     local = _check_store(out, s)
     with Store(out) as st:
         for r in st.runs("done"):
