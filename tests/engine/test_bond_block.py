@@ -10,7 +10,7 @@ import numpy as np
 from demcal.engine.kernels import bonds as K
 
 
-def _bond_system(seed: int = 7, n: int = 60, nb: int = 300):
+def _bond_system(seed: int = 7, n: int = 60, nb: int = 300, broken_from: int = 0):
     rng = np.random.default_rng(seed)
     x = rng.uniform(0.0, 0.01, (n, 3))
     v = rng.normal(0.0, 0.05, (n, 3))
@@ -29,7 +29,7 @@ def _bond_system(seed: int = 7, n: int = 60, nb: int = 300):
     b_lmax = np.full(nb, np.inf)
     b_lmax[3::11] = 0.99 * ln[3::11]  # break_on_separation: these separate in this step
     b_intact = np.ones(nb, dtype=np.bool_)
-    b_intact[::17] = False  # broken before this step
+    b_intact[broken_from::17] = False  # broken before this step
     b_ft = rng.normal(0.0, 1e-3, (nb, 3))
     b_mt = rng.normal(0.0, 1e-7, (nb, 3))
     b_ft[::5] = 0.0  # fresh bonds: zero shear history
@@ -37,9 +37,13 @@ def _bond_system(seed: int = 7, n: int = 60, nb: int = 300):
     b_fn = np.zeros(nb)
     b_mn = rng.normal(0.0, 1e-7, nb)
     w[3] = (4.0e4, -3.0e4, 2.0e4)  # |θ| = |ω·n| dt / 2 > 1e-2: the exact (cos, sin) path
+    b_state = np.zeros((K.BOND_ROWS, nb))
+    b_state[K.B_LEN0], b_state[K.B_LMAX] = b_len0, b_lmax
+    b_state[K.B_FN], b_state[K.B_MN] = b_fn, b_mn
+    b_state[K.B_FT : K.B_FT + 3], b_state[K.B_MT : K.B_MT + 3] = b_ft.T, b_mt.T
     arrays = dict(
         x=x, v=v, w=w, r=r, mass=mass, inertia=inertia, fixed=fixed, b_i=b_i, b_j=b_j,
-        b_intact=b_intact, b_len0=b_len0, b_lmax=b_lmax, b_fn=b_fn, b_ft=b_ft, b_mn=b_mn, b_mt=b_mt,
+        b_intact=b_intact, b_state=b_state,
         b_break_t=np.full(nb, np.nan), b_break_x=np.full((nb, 3), np.nan),
         b_out=np.zeros((nb, 9)),
     )  # fmt: skip
@@ -60,7 +64,13 @@ def _run(fn_ranges, arrays, scalars, zeta, dt=1e-6, time=0.5):
 
 
 def test_blocked_bonds_match_scalar_loop():
-    arrays, scalars = _bond_system()
+    # broken bonds in every window (state copied) / only from the third window on (the first
+    # two windows read their state in place)
+    for broken_from in (0, 2 * K.BOND_BLOCK + 1):
+        _check_blocked_against_scalar(*_bond_system(broken_from=broken_from))
+
+
+def _check_blocked_against_scalar(arrays, scalars):
     nb = arrays["b_i"].shape[0]
     for zeta in (0.0, 0.3):
         ref = _run([(K._bonds_range, 0, nb)], arrays, scalars, zeta)
@@ -76,7 +86,12 @@ def test_blocked_bonds_match_scalar_loop():
         np.testing.assert_array_equal(new["b_break_t"], ref["b_break_t"])
         np.testing.assert_allclose(new["b_break_x"], ref["b_break_x"], rtol=0, atol=1e-15)
         ok = ref["b_intact"]
+        rows = {"b_fn": [K.B_FN], "b_ft": [4, 5, 6], "b_mn": [K.B_MN], "b_mt": [7, 8, 9]}
         for k in ("b_fn", "b_ft", "b_mn", "b_mt", "b_out"):
+            if k != "b_out":
+                assert rows[k][0] == getattr(K, "B_" + k[2:].upper())
+                new[k] = new["b_state"][rows[k]].T
+                ref[k] = ref["b_state"][rows[k]].T
             scale = np.max(np.abs(ref[k][ok]))
             # same equations; the fast path computes the length factor as p²/|F|² instead of
             # p²|M|²/(|F|²|M|²): round-off only

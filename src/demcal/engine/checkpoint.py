@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from demcal.engine.kernels.bonds import B_FN, B_FT, B_LEN0, B_LMAX, B_MN, B_MT
 from demcal.engine.kernels.contacts import HIST_COLUMNS
 from demcal.engine.kernels.neighbours import transpose_pairs
 from demcal.engine.state import ParticleState
@@ -38,6 +39,19 @@ def _history_columns(h: np.ndarray) -> np.ndarray:
     out = np.zeros((h.shape[0], HIST_COLUMNS))
     out[:, : h.shape[1]] = h
     return out
+
+
+def _bond_state_arrays(bs: np.ndarray) -> dict[str, np.ndarray]:
+    """Views of the bond state rows under the checkpoint's names (the file format predates
+    the structure-of-arrays state: (M,) and (M, 3) arrays)."""
+    return {
+        "b_len0": bs[B_LEN0],
+        "b_lmax": bs[B_LMAX],
+        "b_fn": bs[B_FN],
+        "b_ft": bs[B_FT : B_FT + 3].T,
+        "b_mn": bs[B_MN],
+        "b_mt": bs[B_MT : B_MT + 3].T,
+    }
 
 
 def save_checkpoint(sim: Simulation, path: str | Path) -> Path:
@@ -91,12 +105,7 @@ def save_checkpoint(sim: Simulation, path: str | Path) -> Path:
         b_i=sim._b_i,
         b_j=sim._b_j,
         b_intact=sim._b_intact,
-        b_len0=sim._b_len0,
-        b_lmax=sim._b_lmax,
-        b_fn=sim._b_fn,
-        b_ft=sim._b_ft,
-        b_mn=sim._b_mn,
-        b_mt=sim._b_mt,
+        **_bond_state_arrays(sim._b_state),
         b_break_t=sim._b_break_t,
         b_break_x=sim._b_break_x,
         b_out=sim._b_out,
@@ -205,20 +214,11 @@ def load_checkpoint(
     sim._b_i = z["b_i"].astype(_I64)
     sim._b_j = z["b_j"].astype(_I64)
     sim._alloc_bonds(len(sim._b_i))
-    for name in (
-        "b_intact",
-        "b_len0",
-        "b_fn",
-        "b_ft",
-        "b_mn",
-        "b_mt",
-        "b_break_t",
-        "b_break_x",
-        "b_out",
-    ):
+    for name in ("b_intact", "b_break_t", "b_break_x", "b_out"):
         getattr(sim, "_" + name)[...] = z[name]
-    if "b_lmax" in z:  # older checkpoints: no separation limit
-        sim._b_lmax[...] = z["b_lmax"]
+    for name, view in _bond_state_arrays(sim._b_state).items():
+        if name in z:  # older checkpoints have no b_lmax: no separation limit (inf)
+            view[...] = z[name]
     if "particle_ids" in z:  # older checkpoints: nothing was ever removed
         sim.particle_ids = z["particle_ids"].astype(_I64)
         sim.n_bonds_removed = int(z["n_bonds_removed"])
@@ -237,7 +237,7 @@ def load_checkpoint(
                 state.fixed,
                 sim._b_i[live],
                 sim._b_j[live],
-                sim._b_len0[live],
+                sim._b_state[B_LEN0, live],
                 bonds,
             )
         sim.dt_stable = min(sim.dt_rayleigh, sim.dt_bond)

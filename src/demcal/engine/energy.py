@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from demcal.engine.kernels.bonds import B_FN, B_FT, B_MN, B_MT
+
 if TYPE_CHECKING:
     from demcal.engine.simulation import Simulation
 
@@ -21,11 +23,12 @@ def potential_energy(sim: Simulation) -> float:
     if len(sim._b_i):
         kn, ks, kt, kb = sim._bond_par[:4]
         it = sim._b_intact
+        bs = sim._b_state
         e += 0.5 * float(
-            np.sum(sim._b_fn[it] ** 2) / kn
-            + np.sum(sim._b_ft[it] ** 2) / ks
-            + np.sum(sim._b_mn[it] ** 2) / kt
-            + np.sum(sim._b_mt[it] ** 2) / kb
+            np.sum(bs[B_FN, it] ** 2) / kn
+            + np.sum(bs[B_FT : B_FT + 3, it] ** 2) / ks
+            + np.sum(bs[B_MN, it] ** 2) / kt
+            + np.sum(bs[B_MT : B_MT + 3, it] ** 2) / kb
         )
     estar, gstar = sim._tables[0], sim._tables[1]
     ii = np.repeat(np.arange(st.n), np.diff(sim._c_ptr))

@@ -21,6 +21,7 @@ import numpy as np
 
 from demcal.engine.checkpoint import load_checkpoint, save_checkpoint
 from demcal.engine.energy import potential_energy
+from demcal.engine.kernels.bonds import B_FN, B_FT, B_LEN0, B_LMAX, B_MN, B_MT, BOND_ROWS
 from demcal.engine.kernels.contacts import HIST_COLUMNS
 from demcal.engine.kernels.integration import gather
 from demcal.engine.kernels.neighbours import (
@@ -335,12 +336,8 @@ class Simulation:
 
     def _alloc_bonds(self, m: int) -> None:
         self._b_intact = np.ones(m, dtype=np.bool_)
-        self._b_len0 = np.zeros(m)
-        self._b_lmax = np.full(m, np.inf)
-        self._b_fn = np.zeros(m)
-        self._b_ft = np.zeros((m, 3))
-        self._b_mn = np.zeros(m)
-        self._b_mt = np.zeros((m, 3))
+        self._b_state = np.zeros((BOND_ROWS, m))  # rows B_LEN0 ... (kernels/bonds.py)
+        self._b_state[B_LMAX] = np.inf
         self._b_break_t = np.full(m, np.nan)
         self._b_break_x = np.full((m, 3), np.nan)
         self._b_out = np.zeros((m, 9))
@@ -390,7 +387,7 @@ class Simulation:
                 st.fixed,
                 self._b_i[live],
                 self._b_j[live],
-                self._b_len0[live],
+                self._b_state[B_LEN0, live],
                 self.bond_params,
             )
         limit = min(self.dt_rayleigh, self.dt_bond)
@@ -518,10 +515,10 @@ class Simulation:
         self._b_j = np.ascontiguousarray(bj)
         self._alloc_bonds(len(bi))
         d = st.positions[bj] - st.positions[bi]
-        self._b_len0 = np.sqrt(np.einsum("ij,ij->i", d, d))
+        self._b_state[B_LEN0] = np.sqrt(np.einsum("ij,ij->i", d, d))
         if self.bond_params.break_on_separation:
             # the bond lives while the contact spheres overlap (EDEM-style contact bond)
-            self._b_lmax = st.contact_radius[bi] + st.contact_radius[bj]
+            self._b_state[B_LMAX] = st.contact_radius[bi] + st.contact_radius[bj]
         self._bonds_formed = True
         self._choose_dt()
         log.info(
@@ -562,11 +559,11 @@ class Simulation:
             self._b_intact,
             self._b_break_t,
             self._b_break_x,
-            self._b_len0,
-            self._b_fn,
-            self._b_ft,
-            self._b_mn,
-            self._b_mt,
+            self._b_state[B_LEN0],
+            self._b_state[B_FN],
+            self._b_state[B_FT : B_FT + 3].T,
+            self._b_state[B_MN],
+            self._b_state[B_MT : B_MT + 3].T,
         )
 
     @property
@@ -619,12 +616,7 @@ class Simulation:
             self._b_i,
             self._b_j,
             self._b_intact,
-            self._b_len0,
-            self._b_lmax,
-            self._b_fn,
-            self._b_ft,
-            self._b_mn,
-            self._b_mt,
+            self._b_state,
             self._b_break_t,
             self._b_break_x,
             self._b_out,
@@ -771,12 +763,7 @@ class Simulation:
             self._b_i,
             self._b_j,
             self._b_intact,
-            self._b_len0,
-            self._b_lmax,
-            self._b_fn,
-            self._b_ft,
-            self._b_mn,
-            self._b_mt,
+            self._b_state,
             self._b_break_t,
             self._b_break_x,
             self._b_out,

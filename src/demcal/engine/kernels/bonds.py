@@ -3,9 +3,10 @@ breakage, optional bond damping.
 
 * reference: :func:`_bonds_range` — scalar, readable, one bond at a time; it also handles every
   bond the fast path does not (fast spin, large tilt, breaking this step).
-* fast: :func:`_bonds_blocked` — blocks of ``BOND_BLOCK`` bonds: gather into a contiguous
-  block, the branch-free vectorised :func:`_bond_block_math`, scatter; bonds it flags are redone
-  by ``_bonds_range``. Same equations, results equal to round-off
+* fast: :func:`_bonds_blocked` — windows of ``BOND_BLOCK`` bonds: their particle data gathered
+  into a contiguous block, their state read in place (rows of ``b_state``, structure of arrays),
+  the branch-free vectorised :func:`_bond_block_math`, new state written back; bonds it flags
+  are redone by ``_bonds_range``. Same equations, results equal to round-off
   (``tests/engine/test_bond_block.py``).
 * :func:`bond_forces` — every bond through ``_bonds_blocked`` (tests, ``Simulation``);
   ``step.forces_fused`` calls ``_bonds_blocked`` per chunk, chunks starting at
@@ -29,6 +30,13 @@ from demcal.engine.kernels._math import FASTMATH, _cross
 #: 64-512 all within 3 %.
 BOND_BLOCK = 128
 BLOCK_STRIDE = BOND_BLOCK + 4
+
+#: rows of the bond state ``b_state`` (shape (BOND_ROWS, n_bonds), one contiguous row per
+#: quantity, so the vectorised update reads a window of intact bonds in place): rest length L0
+#: (m), separation limit (m), F_n (N, negative in tension), M_n (N·m), F_t (3 rows, N), M_t
+#: (3 rows, N·m) — the elastic (stored) parts, on the second sphere of the pair
+B_LEN0, B_LMAX, B_FN, B_MN, B_FT, B_MT = 0, 1, 2, 3, 4, 7
+BOND_ROWS = 10
 
 
 @njit(cache=True, inline="always")
@@ -94,12 +102,7 @@ def bond_forces(
     b_i,
     b_j,
     b_intact,
-    b_len0,
-    b_lmax,
-    b_fn,
-    b_ft,
-    b_mn,
-    b_mt,
+    b_state,
     b_break_t,
     b_break_x,
     b_out,
@@ -138,12 +141,7 @@ def bond_forces(
         b_i,
         b_j,
         b_intact,
-        b_len0,
-        b_lmax,
-        b_fn,
-        b_ft,
-        b_mn,
-        b_mt,
+        b_state,
         b_break_t,
         b_break_x,
         b_out,
@@ -176,12 +174,7 @@ def _bonds_range(
     b_i,
     b_j,
     b_intact,
-    b_len0,
-    b_lmax,
-    b_fn,
-    b_ft,
-    b_mn,
-    b_mt,
+    b_state,
     b_break_t,
     b_break_x,
     b_out,
@@ -254,39 +247,39 @@ def _bonds_range(
             cth = math.cos(theta)
             sth = math.sin(theta)
         ftx, fty, ftz, mtx, mty, mtz = _rotate_pair_into_plane(
-            b_ft[b, 0],
-            b_ft[b, 1],
-            b_ft[b, 2],
-            b_mt[b, 0],
-            b_mt[b, 1],
-            b_mt[b, 2],
+            b_state[B_FT, b],
+            b_state[B_FT + 1, b],
+            b_state[B_FT + 2, b],
+            b_state[B_MT, b],
+            b_state[B_MT + 1, b],
+            b_state[B_MT + 2, b],
             nx,
             ny,
             nz,
             cth,
             sth,
         )
-        fn = -kn * (ln - b_len0[b])
+        fn = -kn * (ln - b_state[B_LEN0, b])
         ftx -= ksdt * vtx
         fty -= ksdt * vty
         ftz -= ksdt * vtz
-        mn = b_mn[b] - ktdt * wn
+        mn = b_state[B_MN, b] - ktdt * wn
         mtx -= kbdt * wtx
         mty -= kbdt * wty
         mtz -= kbdt * wtz
-        b_fn[b] = fn
-        b_ft[b, 0] = ftx
-        b_ft[b, 1] = fty
-        b_ft[b, 2] = ftz
-        b_mn[b] = mn
-        b_mt[b, 0] = mtx
-        b_mt[b, 1] = mty
-        b_mt[b, 2] = mtz
+        b_state[B_FN, b] = fn
+        b_state[B_FT, b] = ftx
+        b_state[B_FT + 1, b] = fty
+        b_state[B_FT + 2, b] = ftz
+        b_state[B_MN, b] = mn
+        b_state[B_MT, b] = mtx
+        b_state[B_MT + 1, b] = mty
+        b_state[B_MT + 2, b] = mtz
         # breakage, written without square roots:  c_bend |M_t| > sigma_c + F_n/A, and
         # |F_t|/A > tau_c - c_twist |M_n|
         rs = sigma_c + fn * inv_a
         rt = tau_c - abs(mn) * c_twist
-        broken = rs < 0.0 or rt < 0.0 or ln > b_lmax[b]
+        broken = rs < 0.0 or rt < 0.0 or ln > b_state[B_LMAX, b]
         if not broken:
             mt2 = (mtx * mtx + mty * mty + mtz * mtz) * (c_bend * c_bend)
             ft2 = (ftx * ftx + fty * fty + ftz * ftz) * (inv_a * inv_a)
@@ -338,11 +331,15 @@ def _bonds_range(
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _bond_block_math(n, G, O, kn, ksdt, ktdt, kbdt, inv_a, c_bend, c_twist, sigma_c, tau_c, hdt):
-    """The arithmetic of ``_bonds_range`` for ``n`` bonds gathered into the block ``G`` (row k
-    of bond t at ``G[k * BLOCK_STRIDE + t]``, rows as written by ``_bonds_blocked``); results into
-    ``O`` (rows 0-7: F_n, F_t, M_n, M_t before damping; 8-16: the ``b_out`` record; 17: 1.0 where
-    the fast path holds). Branch-free, two arrays only, so LLVM vectorises it (SIMD over bonds).
+def _bond_block_math(
+    n, G, S, s0, O, kn, ksdt, ktdt, kbdt, inv_a, c_bend, c_twist, sigma_c, tau_c, hdt
+):
+    """The arithmetic of ``_bonds_range`` for ``n`` bonds: their particle data gathered into
+    the block ``G`` (row k of bond t at ``G[k * BLOCK_STRIDE + t]``, rows as written by
+    ``_bonds_blocked``), their state at ``S[row, s0 + t]`` (rows ``B_LEN0`` ... of the bond state,
+    read in place, or a gathered copy of it); results into ``O`` (rows 0-7: F_n, F_t, M_n, M_t
+    before damping; 8-16: the ``b_out`` record; 17: 1.0 where the fast path holds). Branch-free,
+    three arrays only, so LLVM vectorises it (SIMD over bonds).
 
     Fast path: spin angle |θ| < 1e-2 (cos/sin by their Taylor series), tilt ratios p²/|v|² <
     1e-4 (length factor by its Taylor series) and no breakage; the same series and thresholds
@@ -386,12 +383,12 @@ def _bond_block_math(n, G, O, kn, ksdt, ktdt, kbdt, inv_a, c_bend, c_twist, sigm
         t2 = theta * theta
         cth = 1.0 - 0.5 * t2 * (1.0 - t2 / 12.0)
         sth = theta * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0))
-        fx0 = G[15 * BLOCK_STRIDE + t]
-        fy0 = G[16 * BLOCK_STRIDE + t]
-        fz0 = G[17 * BLOCK_STRIDE + t]
-        mx0 = G[18 * BLOCK_STRIDE + t]
-        my0 = G[19 * BLOCK_STRIDE + t]
-        mz0 = G[20 * BLOCK_STRIDE + t]
+        fx0 = S[B_FT, s0 + t]
+        fy0 = S[B_FT + 1, s0 + t]
+        fz0 = S[B_FT + 2, s0 + t]
+        mx0 = S[B_MT, s0 + t]
+        my0 = S[B_MT + 1, s0 + t]
+        mz0 = S[B_MT + 2, s0 + t]
         mf = fx0 * fx0 + fy0 * fy0 + fz0 * fz0
         mm = mx0 * mx0 + my0 * my0 + mz0 * mz0
         pf = fx0 * nx + fy0 * ny + fz0 * nz
@@ -412,14 +409,14 @@ def _bond_block_math(n, G, O, kn, ksdt, ktdt, kbdt, inv_a, c_bend, c_twist, sigm
         mtx = mx * cth + (ny * mz - nz * my) * sth - kbdt * wtx
         mty = my * cth + (nz * mx - nx * mz) * sth - kbdt * wty
         mtz = mz * cth + (nx * my - ny * mx) * sth - kbdt * wtz
-        fn = -kn * (ln - G[13 * BLOCK_STRIDE + t])
-        mn = G[14 * BLOCK_STRIDE + t] - ktdt * wn
+        fn = -kn * (ln - S[B_LEN0, s0 + t])
+        mn = S[B_MN, s0 + t] - ktdt * wn
         rs = sigma_c + fn * inv_a
         rt = tau_c - abs(mn) * c_twist
         mt2 = (mtx * mtx + mty * mty + mtz * mtz) * (c_bend * c_bend)
         ft2 = (ftx * ftx + fty * fty + ftz * ftz) * (inv_a * inv_a)
         ok = (
-            (ln <= G[25 * BLOCK_STRIDE + t])
+            (ln <= S[B_LMAX, s0 + t])
             & (abs(theta) < 1e-2)
             & (rf < 1e-4)
             & (rm < 1e-4)
@@ -437,10 +434,10 @@ def _bond_block_math(n, G, O, kn, ksdt, ktdt, kbdt, inv_a, c_bend, c_twist, sigm
         O[6 * BLOCK_STRIDE + t] = mty
         O[7 * BLOCK_STRIDE + t] = mtz
         O[17 * BLOCK_STRIDE + t] = 1.0 if ok else 0.0
-        cn = G[21 * BLOCK_STRIDE + t]
-        cs = G[22 * BLOCK_STRIDE + t]
-        ct = G[23 * BLOCK_STRIDE + t]
-        cb = G[24 * BLOCK_STRIDE + t]
+        cn = G[13 * BLOCK_STRIDE + t]
+        cs = G[14 * BLOCK_STRIDE + t]
+        ct = G[15 * BLOCK_STRIDE + t]
+        cb = G[16 * BLOCK_STRIDE + t]
         fn -= cn * vn
         ftx -= cs * vtx
         fty -= cs * vty
@@ -480,12 +477,7 @@ def _bonds_blocked(
     b_i,
     b_j,
     b_intact,
-    b_len0,
-    b_lmax,
-    b_fn,
-    b_ft,
-    b_mn,
-    b_mt,
+    b_state,
     b_break_t,
     b_break_x,
     b_out,
@@ -502,28 +494,32 @@ def _bonds_blocked(
     time,
     dt,
 ):
-    """Bonds lo..hi-1, same equations and results (to round-off) as ``_bonds_range``, in blocks
-    of ``BOND_BLOCK``: gather the intact bonds' inputs into a contiguous block, run the
-    vectorised ``_bond_block_math``, scatter the new state and ``b_out`` records back; bonds
-    that break or leave the fast path are redone exactly by ``_bonds_range``.
+    """Bonds lo..hi-1, same equations and results (to round-off) as ``_bonds_range``, in the
+    fixed windows [b0, b0 + BOND_BLOCK) of the bond list (b0 a multiple of BOND_BLOCK when lo
+    is): gather the intact bonds' particle data into a contiguous block, run the vectorised
+    ``_bond_block_math`` on it and on their state — read in place from the rows of ``b_state``
+    when every bond of the window is intact, else from a gathered copy — and write the new state
+    and ``b_out`` records; bonds that break or leave the fast path are redone exactly by
+    ``_bonds_range``.
 
     The block rows are ``BLOCK_STRIDE`` = BOND_BLOCK + 4 doubles apart: with a power-of-two
-    stride the 26 + 18 row streams fall into the same L1 sets (measured 98 ns/bond instead of
-    26). A bond's result depends only on the block it is in; callers start blocks at multiples
-    of BOND_BLOCK so that it does not depend on the thread count.
+    stride the row streams fall into the same L1 sets (measured 98 ns/bond instead of 26). A
+    bond's result depends only on its window, so not on where the list is split (callers split
+    at multiples of BOND_BLOCK) nor on the thread count.
     """
-    G = np.empty(26 * BLOCK_STRIDE)
-    if zeta <= 0.0:  # no bond damping: rows 21-24 (damping coefficients) stay zero
-        G[21 * BLOCK_STRIDE : 25 * BLOCK_STRIDE] = 0.0
+    G = np.empty(17 * BLOCK_STRIDE)
+    if zeta <= 0.0:  # no bond damping: rows 13-16 (damping coefficients) stay zero
+        G[13 * BLOCK_STRIDE : 17 * BLOCK_STRIDE] = 0.0
     O = np.empty(18 * BLOCK_STRIDE)
+    C = np.empty((BOND_ROWS, BLOCK_STRIDE))  # the state of a window with broken bonds
     idx = np.empty(BOND_BLOCK, dtype=np.int64)
     inv_a = 1.0 / area
     c_bend = rb / (0.5 * jpol)
     c_twist = rb / jpol
-    b = lo
-    while b < hi:
+    for b0 in range(lo, hi, BOND_BLOCK):
+        b1 = min(b0 + BOND_BLOCK, hi)
         n = 0
-        while b < hi and n < BOND_BLOCK:
+        for b in range(b0, b1):
             if b_intact[b]:
                 i = b_i[b]
                 j = b_j[b]
@@ -541,15 +537,6 @@ def _bonds_blocked(
                 G[10 * BLOCK_STRIDE + n] = v[j, 0] - v[i, 0]
                 G[11 * BLOCK_STRIDE + n] = v[j, 1] - v[i, 1]
                 G[12 * BLOCK_STRIDE + n] = v[j, 2] - v[i, 2]
-                G[13 * BLOCK_STRIDE + n] = b_len0[b]
-                G[14 * BLOCK_STRIDE + n] = b_mn[b]
-                G[15 * BLOCK_STRIDE + n] = b_ft[b, 0]
-                G[16 * BLOCK_STRIDE + n] = b_ft[b, 1]
-                G[17 * BLOCK_STRIDE + n] = b_ft[b, 2]
-                G[18 * BLOCK_STRIDE + n] = b_mt[b, 0]
-                G[19 * BLOCK_STRIDE + n] = b_mt[b, 1]
-                G[20 * BLOCK_STRIDE + n] = b_mt[b, 2]
-                G[25 * BLOCK_STRIDE + n] = b_lmax[b]
                 if zeta > 0.0:
                     if fixed[i]:
                         ms = mass[j]
@@ -560,26 +547,51 @@ def _bonds_blocked(
                     else:
                         ms = mass[i] * mass[j] / (mass[i] + mass[j])
                         js = inertia[i] * inertia[j] / (inertia[i] + inertia[j])
-                    G[21 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kn * ms)
-                    G[22 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(ks * ms)
-                    G[23 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kt * js)
-                    G[24 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kb * js)
+                    G[13 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kn * ms)
+                    G[14 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(ks * ms)
+                    G[15 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kt * js)
+                    G[16 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kb * js)
                 n += 1
-            b += 1
+        if n == 0:
+            continue
+        whole = n == b1 - b0
+        if whole:  # every bond of the window intact: its state is read where it lies
+            S = b_state
+            s0 = b0
+        else:
+            for k in range(BOND_ROWS):
+                for t in range(n):
+                    C[k, t] = b_state[k, idx[t]]
+            S = C
+            s0 = 0
         _bond_block_math(
-            n, G, O, kn, ks * dt, kt * dt, kb * dt, inv_a, c_bend, c_twist, sigma_c, tau_c, 0.5 * dt
+            n,
+            G,
+            S,
+            s0,
+            O,
+            kn,
+            ks * dt,
+            kt * dt,
+            kb * dt,
+            inv_a,
+            c_bend,
+            c_twist,
+            sigma_c,
+            tau_c,
+            0.5 * dt,
         )
         for t in range(n):
-            e = idx[t]
+            e = b0 + t if whole else idx[t]
             if O[17 * BLOCK_STRIDE + t] != 0.0:
-                b_fn[e] = O[0 * BLOCK_STRIDE + t]
-                b_ft[e, 0] = O[1 * BLOCK_STRIDE + t]
-                b_ft[e, 1] = O[2 * BLOCK_STRIDE + t]
-                b_ft[e, 2] = O[3 * BLOCK_STRIDE + t]
-                b_mn[e] = O[4 * BLOCK_STRIDE + t]
-                b_mt[e, 0] = O[5 * BLOCK_STRIDE + t]
-                b_mt[e, 1] = O[6 * BLOCK_STRIDE + t]
-                b_mt[e, 2] = O[7 * BLOCK_STRIDE + t]
+                b_state[B_FN, e] = O[0 * BLOCK_STRIDE + t]
+                b_state[B_FT, e] = O[1 * BLOCK_STRIDE + t]
+                b_state[B_FT + 1, e] = O[2 * BLOCK_STRIDE + t]
+                b_state[B_FT + 2, e] = O[3 * BLOCK_STRIDE + t]
+                b_state[B_MN, e] = O[4 * BLOCK_STRIDE + t]
+                b_state[B_MT, e] = O[5 * BLOCK_STRIDE + t]
+                b_state[B_MT + 1, e] = O[6 * BLOCK_STRIDE + t]
+                b_state[B_MT + 2, e] = O[7 * BLOCK_STRIDE + t]
                 for k in range(9):
                     b_out[e, k] = O[(8 + k) * BLOCK_STRIDE + t]
             else:
@@ -596,12 +608,7 @@ def _bonds_blocked(
                     b_i,
                     b_j,
                     b_intact,
-                    b_len0,
-                    b_lmax,
-                    b_fn,
-                    b_ft,
-                    b_mn,
-                    b_mt,
+                    b_state,
                     b_break_t,
                     b_break_x,
                     b_out,
