@@ -33,6 +33,7 @@ from demcal.engine.kernels.neighbours import (
 from demcal.engine.kernels.step import STATUS_DIVERGED, STATUS_REBUILD, advance, forces_fused
 from demcal.engine.kernels.walls import mesh_kinematics, sum_wall_rows
 from demcal.engine.pairs import TableView, pair_tables
+from demcal.engine.precompile import ensure_compiled
 from demcal.engine.recorders import Recorder
 from demcal.engine.removal import remove_spheres
 from demcal.engine.state import ParticleState
@@ -162,6 +163,7 @@ class Simulation:
             raise ParameterError("materials", materials, "a MaterialTable")
         if bonds is not None and not isinstance(bonds, BondParameters):
             raise ParameterError("bonds", bonds, "BondParameters or None")
+        ensure_compiled()  # a cold Numba cache: the kernels compile in parallel first
         self.state = state
         self.materials = materials
         self.thread_tuner: ThreadTuner | None = None

@@ -518,7 +518,7 @@ def _bonds_blocked(
     c_twist = rb / jpol
     for b0 in range(lo, hi, BOND_BLOCK):
         b1 = min(b0 + BOND_BLOCK, hi)
-        n = 0
+        n = np.int64(0)  # not the literal 0: that would compile _bond_block_math twice
         for b in range(b0, b1):
             if b_intact[b]:
                 i = b_i[b]

@@ -1,0 +1,101 @@
+"""The parallel cold-start compilation (engine/precompile.py): the signature table is the one
+the engine really compiles, the text form of the types round-trips, the call graph orders
+callees before callers, and a pool fills a cache from which a run compiles nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from numba import types
+
+from demcal.engine import precompile as P
+from demcal.engine.kernels.signatures import SIGNATURES
+
+
+def _env(**extra: str) -> dict[str, str]:
+    return dict(os.environ, **{P.ENV_SWITCH: "0"}, **extra)
+
+
+def test_type_text_round_trips():
+    for t in (
+        types.int64,
+        types.float64,
+        types.boolean,
+        types.Array(types.float64, 2, "C"),
+        types.Array(types.boolean, 1, "C"),
+        types.Array(types.int64, 1, "A"),
+    ):
+        assert P.decode_type(P.encode_type(t)) == t
+    with pytest.raises(ValueError, match="no text form"):
+        P.encode_type(types.literal(0))  # a literal would compile a second, useless overload
+    ro = types.Array(types.float64, 1, "C", readonly=True)
+    with pytest.raises(ValueError, match="read-only"):
+        P.encode_type(ro)
+
+
+def test_signature_table_is_current():
+    """A fresh process running the representative scene compiles (or loads) exactly the
+    kernels and argument types of the table; regenerate it with
+    ``python -m demcal.engine.precompile --write`` when this fails."""
+    cmd = [sys.executable, "-m", "demcal.engine.precompile", "--harvest"]
+    out = subprocess.run(cmd, env=_env(), capture_output=True, text=True, check=True).stdout
+    got = {k: [tuple(s) for s in v] for k, v in json.loads(out.splitlines()[-1]).items()}
+    assert got == SIGNATURES
+
+
+def test_call_graph_puts_callees_first():
+    keys = set(SIGNATURES)
+    step = "demcal.engine.kernels.step:"
+    assert P.callees(step + "advance", keys) == {
+        step + "forces_fused",
+        "demcal.engine.kernels.integration:gather_kick",
+        "demcal.engine.kernels.integration:kick_drift",
+        "demcal.engine.kernels.walls:mesh_kinematics",
+        "demcal.engine.kernels.walls:sum_wall_rows",
+    }
+    assert P.callees(step + "forces_fused", keys) == {
+        "demcal.engine.kernels.bonds:_bonds_blocked",
+        "demcal.engine.kernels.contacts:_pairs_range",
+        "demcal.engine.kernels.walls:_walls_range",
+    }
+
+
+@pytest.mark.slow
+def test_pool_fills_the_cache_and_the_run_compiles_nothing(tmp_path):
+    """From an empty cache: the pool (2 processes) compiles every kernel of the table; a second
+    process then runs the representative scene without a single Numba compilation of an
+    engine kernel, and finds the stamp (no second pool)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    env.pop(P.ENV_SWITCH, None)
+    first = (
+        "from demcal.engine import precompile as P; import sys; sys.exit(0 if "
+        "P.ensure_compiled(workers=2) else 1)"
+    )
+    subprocess.run([sys.executable, "-c", first], env=env, check=True)
+    assert list(tmp_path.rglob("demcal-precompiled-*.stamp"))
+    probe = """
+import json
+from numba.core import event
+from demcal.engine import precompile as P
+names = []
+class L(event.Listener):
+    def on_start(self, ev):
+        names.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", L())
+ran = P.ensure_compiled(workers=2)
+P.representative_run()
+print(json.dumps([ran, names]))
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True
+    ).stdout
+    ran, names = json.loads(out.splitlines()[-1])
+    assert ran is False  # stamp found
+    kernels = {k.split(":")[1] for k in SIGNATURES}
+    assert not kernels & set(names), f"compiled again: {sorted(kernels & set(names))}"
