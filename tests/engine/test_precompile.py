@@ -37,14 +37,26 @@ def test_type_text_round_trips():
         P.encode_type(ro)
 
 
-def test_signature_table_is_current():
-    """A fresh process running the representative scene compiles (or loads) exactly the
-    kernels and argument types of the table; regenerate it with
-    ``python -m demcal.engine.precompile --write`` when this fails."""
+def _harvest(**env: str) -> dict[str, list[tuple[str, ...]]]:
     cmd = [sys.executable, "-m", "demcal.engine.precompile", "--harvest"]
-    out = subprocess.run(cmd, env=_env(), capture_output=True, text=True, check=True).stdout
-    got = {k: [tuple(s) for s in v] for k, v in json.loads(out.splitlines()[-1]).items()}
-    assert got == SIGNATURES
+    out = subprocess.run(cmd, env=_env(**env), capture_output=True, text=True, check=True).stdout
+    return {k: [tuple(s) for s in v] for k, v in json.loads(out.splitlines()[-1]).items()}
+
+
+def test_signature_table_is_current():
+    """A fresh process running the representative scene calls the kernels with the argument
+    types of the table (regenerate it with ``python -m demcal.engine.precompile --write`` when
+    this fails). With a warm cache only the kernels called from Python show their types (the
+    callees come compiled inside them); the slow case below checks all of them."""
+    got = _harvest()
+    assert "demcal.engine.kernels.step:advance" in got
+    assert {k: SIGNATURES.get(k) for k in got} == got
+
+
+@pytest.mark.slow
+def test_signature_table_is_current_with_callees(tmp_path):
+    """The same from an empty cache: every kernel compiles, callees included (≈ 1 min)."""
+    assert _harvest(NUMBA_CACHE_DIR=str(tmp_path)) == SIGNATURES
 
 
 def test_call_graph_puts_callees_first():

@@ -302,7 +302,8 @@ def representative_run() -> None:
 
 def harvest() -> dict[str, list[tuple[str, ...]]]:
     """Run :func:`representative_run` and return the signature of every engine kernel it
-    compiled or loaded (in a fresh process: nothing else compiled)."""
+    compiled or loaded (in a fresh process: nothing else compiled; with an empty cache: a
+    kernel loaded from the cache brings its callees compiled inside it, so they do not show)."""
     import sys
 
     from numba.core.registry import CPUDispatcher
@@ -351,9 +352,14 @@ def _main(argv: list[str] | None = None) -> int:
     if args.harvest:
         print(json.dumps(harvest()))
     elif args.write:
-        env = dict(os.environ, **{ENV_SWITCH: "0"})
-        cmd = [sys.executable, "-m", "demcal.engine.precompile", "--harvest"]
-        out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
+        import tempfile
+
+        # an empty cache: kernels loaded from a cache bring their callees inside them, and
+        # only a compilation shows the callees' own signatures
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, **{ENV_SWITCH: "0", "NUMBA_CACHE_DIR": cache})
+            cmd = [sys.executable, "-m", "demcal.engine.precompile", "--harvest"]
+            out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
         table = {k: [tuple(s) for s in v] for k, v in json.loads(out.splitlines()[-1]).items()}
         path = Path(__file__).parent / "kernels" / "signatures.py"
         path.write_text(table_source(table))
