@@ -230,7 +230,10 @@ def ensure_compiled(workers: int | None = None) -> bool:
     if n < 2:
         return False
     try:
-        import fcntl
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock, concurrent first runs may compile twice
+            fcntl = None
 
         from demcal.engine.kernels.signatures import SIGNATURES
 
@@ -242,7 +245,8 @@ def ensure_compiled(workers: int | None = None) -> bool:
         if stamp.exists():
             return False
         with open(folder / "demcal-precompile.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)  # a concurrent first run compiles; wait for it
+            if fcntl is not None:
+                fcntl.flock(lock, fcntl.LOCK_EX)  # a concurrent first run compiles; wait for it
             if stamp.exists():
                 return False
             t0 = time.perf_counter()
