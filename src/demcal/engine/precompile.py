@@ -11,7 +11,8 @@ test keeps that table current). The run itself then loads everything from the ca
 
 It is an optimisation only: a kernel compiled for other types, a pool that cannot start or a
 cache that cannot be written leaves the run to compile what it needs itself, as before. A stamp
-file next to the cache (keyed by the Numba version, the CPU, the kernel sources and the table)
+file next to the cache (keyed by the Numba version, the CPU and the stamp the kernels' cache
+entries carry: the contents of every kernel module, this table included)
 makes later processes skip it; a lock file makes concurrent first runs (campaign workers) wait
 for one pool instead of starting one each. ``DEMCAL_PRECOMPILE=0`` switches it off.
 """
@@ -200,9 +201,15 @@ def _stamp_key(table: dict[str, list[tuple[str, ...]]]) -> str:
     h.update(llvm.get_host_cpu_name().encode())
     h.update(llvm.get_host_cpu_features().flatten().encode())
     h.update(repr(sorted(table.items())).encode())
+    # the stamp the kernels' cache entries carry (contents of every kernel module, this table
+    # included: kernels/__init__.py); a kernel outside that package: its file's size and time
+    from demcal.engine import kernels
+
+    h.update(str(kernels._STAMP or kernels._package_stamp()).encode())
     for mod in sorted({k.split(":")[0] for k in table}):
-        st = os.stat(importlib.import_module(mod).__file__ or "")
-        h.update(f"{mod}:{st.st_mtime_ns}:{st.st_size}".encode())
+        if not mod.startswith("demcal.engine.kernels"):
+            st = os.stat(importlib.import_module(mod).__file__ or "")
+            h.update(f"{mod}:{st.st_mtime_ns}:{st.st_size}".encode())
     return h.hexdigest()[:16]
 
 
