@@ -109,3 +109,25 @@ def test_reformed_bonds_start_unloaded_at_the_settled_distances():
     x0 = sim.state.positions.copy()
     sim.run(steps=50)
     assert np.array_equal(sim.state.positions, x0)
+
+
+def test_history_ends_when_a_pair_parts_right_after_a_rebuild():
+    """Coulomb/Mindlin history is a property of one contact: a pair that touched, then had its
+    lists rebuilt, then parted must restart from zero when it meets again (the force pass
+    clears only pairs that touched; the rebuild marks pairs carrying history as touching)."""
+    st = ParticleState.create(
+        [[0, 0, 0], [1.98e-3, 0, 0]],
+        1e-3,
+        materials=TABLE,
+        velocities=[[0, 0, 0], [0, 0.01, 0]],  # sliding: tangential spring loads
+        fixed=[True, True],
+    )
+    sim = Simulation(st, TABLE, gravity=(0, 0, 0), dt=1e-7, skin=1e-3)
+    sim.run(steps=50)
+    assert np.any(sim._c_hist != 0.0)
+    sim._rebuild()  # history carried over to the new list
+    assert np.any(sim._c_hist != 0.0)
+    st.positions[1, 0] = 2.2e-3  # apart, still in the list (skin 1 mm)
+    sim.run(steps=1)
+    assert len(sim._c_j) == 1
+    assert np.all(sim._c_hist == 0.0)

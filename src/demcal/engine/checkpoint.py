@@ -254,7 +254,8 @@ def load_checkpoint(
     # contact lists and history exactly as saved
     sim._c_ptr, sim._c_j = z["c_ptr"], z["c_j"]
     sim._c_hist = _history_columns(z["c_hist"])
-    sim._c_act = z["c_act"].copy()
+    # a pair with history counts as touching (older checkpoints: saved right after a rebuild)
+    sim._c_act = z["c_act"] | np.any(sim._c_hist != 0.0, axis=1).astype(np.uint8)
     sim._c_out = z["c_out"].copy()
     sim._ct_ptr, sim._ct_k = transpose_pairs(sim._c_ptr, sim._c_j, state.n)
     sim._x_build = z["x_build"].copy()

@@ -447,7 +447,8 @@ class Simulation:
         hist = np.zeros((len(cj), HIST_COLUMNS))
         transfer_rows(self._c_ptr, self._c_j, self._c_hist, ptr, cj, hist, np.arange(n, dtype=_I64))
         self._c_ptr, self._c_j, self._c_hist = ptr, cj, hist
-        self._c_act = np.zeros(len(cj), dtype=np.uint8)
+        # a pair carrying history counts as touching until the next force pass clears it
+        self._c_act = np.any(hist != 0.0, axis=1).astype(np.uint8)
         self._c_out = np.zeros((len(cj), 9))
         self._ct_ptr, self._ct_k = transpose_pairs(ptr, cj, n)
         nm = len(self.walls)

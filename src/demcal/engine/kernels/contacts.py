@@ -220,9 +220,14 @@ def _pairs_range(
             rs = ri + r[j]
             d2 = dx * dx + dy * dy + dz * dz
             if d2 >= rs * rs:
-                c_act[k] = 0
-                for c in range(c_hist.shape[1]):
-                    c_hist[k, c] = 0.0
+                # apart: the history ends. A pair inactive since the last force pass holds none
+                # already (Simulation keeps that true across rebuilds and restores), so only a
+                # pair that touched then is cleared: no stores for the ~all pairs of a bonded
+                # packing that never touch (12,680 of 12,716 on the reference bulb)
+                if c_act[k]:
+                    c_act[k] = 0
+                    for c in range(c_hist.shape[1]):
+                        c_hist[k, c] = 0.0
                 continue
             c_act[k] = 1
             dist = math.sqrt(d2)
