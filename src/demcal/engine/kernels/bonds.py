@@ -521,8 +521,9 @@ def _bonds_blocked(
         n = np.int64(0)  # not the literal 0: that would compile _bond_block_math twice
         for b in range(b0, b1):
             if b_intact[b]:
-                i = b_i[b]
-                j = b_j[b]
+                # unsigned: no negative-index wrap-around code on each of the 19 loads
+                i = np.uint64(b_i[b])
+                j = np.uint64(b_j[b])
                 idx[n] = b
                 G[0 * BLOCK_STRIDE + n] = x[j, 0] - x[i, 0]
                 G[1 * BLOCK_STRIDE + n] = x[j, 1] - x[i, 1]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from demcal.engine.kernels._math import FASTMATH, _cross, _into_plane
@@ -207,13 +208,17 @@ def _pairs_range(
     dt,
 ):
     """Items lo..hi-1 of ``pair_forces`` (serial; called per chunk by forces_fused)."""
-    for i in range(lo, hi):
+    one = np.uint64(1)
+    for i_ in range(lo, hi):
+        # unsigned indices: no negative-index wrap-around code on every load
+        i = np.uint64(i_)
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2]
         ri = r[i]
-        for k in range(c_ptr[i], c_ptr[i + 1]):
-            j = c_j[k]
+        for k_ in range(c_ptr[i], c_ptr[i + one]):
+            k = np.uint64(k_)
+            j = np.uint64(c_j[k])
             dx = x[j, 0] - xi0
             dy = x[j, 1] - xi1
             dz = x[j, 2] - xi2
@@ -244,8 +249,8 @@ def _pairs_range(
             vx = v[j, 0] + cjx - v[i, 0] - cix
             vy = v[j, 1] + cjy - v[i, 1] - ciy
             vz = v[j, 2] + cjz - v[i, 2] - ciz
-            mi = mat[i]
-            mj = mat[j]
+            mi = np.uint64(mat[i])
+            mj = np.uint64(mat[j])
             rstar = ri * rj / (ri + rj)
             if fixed[i] and fixed[j]:
                 mstar = 0.5 * (mass[i] + mass[j])
