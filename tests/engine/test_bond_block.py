@@ -111,3 +111,21 @@ def test_blocked_bonds_independent_of_split():
         )
         for k in whole:
             np.testing.assert_array_equal(parts[k], whole[k])
+
+
+def test_blocked_bonds_whole_windows_match_scalar_loop():
+    """Every bond intact and none leaving the fast path (strong bonds, slow spin): each window's
+    new state is copied back row by row (the common case of a loaded specimen)."""
+    arrays, scalars = _bond_system(nb=2 * K.BOND_BLOCK + 17, broken_from=10**6)
+    arrays["w"][3] = 0.0  # no fast spin
+    arrays["b_state"][K.B_LMAX] = np.inf
+    strong = scalars[:7] + (1.0e12, 1.0e12)
+    nb = arrays["b_i"].shape[0]
+    ref = _run([(K._bonds_range, 0, nb)], arrays, strong, 0.0)
+    new = _run([(K._bonds_blocked, 0, nb)], arrays, strong, 0.0)
+    assert ref["b_intact"].all() and new["b_intact"].all()
+    for k in ("b_state", "b_out"):
+        scale = np.max(np.abs(ref[k][np.isfinite(ref[k])]))
+        np.testing.assert_allclose(new[k], ref[k], rtol=0, atol=1e-13 * scale)
+    # the rows the update writes did change (the test would pass on a no-op otherwise)
+    assert np.all(new["b_state"][K.B_FT] != arrays["b_state"][K.B_FT])

@@ -71,7 +71,7 @@ def test_call_graph_puts_callees_first():
     }
     assert P.callees(step + "forces_fused", keys) == {
         "demcal.engine.kernels.bonds:_bonds_blocked",
-        "demcal.engine.kernels.contacts:_pairs_range",
+        "demcal.engine.kernels.contacts:_pairs_blocked",
         "demcal.engine.kernels.walls:_walls_range",
     }
 

@@ -27,17 +27,16 @@ def _cross(ax, ay, az, bx, by, bz):
 def _into_plane(hx, hy, hz, nx, ny, nz):
     """The stored contact vector h turned into the plane normal to the unit n: its normal
     component removed and the rest rescaled to |h| (zero stays zero; a vector along n becomes
-    what is left of it, ≈ 0)."""
+    what is left of it, ≈ 0).
+
+    Branch-free (a select, not an ``if``), so that it vectorises in the contact block: for
+    h = 0 the removal leaves 0 exactly, and a factor 1.0 changes nothing."""
     h2 = hx * hx + hy * hy + hz * hz
-    if h2 > 0.0:
-        hn = hx * nx + hy * ny + hz * nz
-        hx -= hn * nx
-        hy -= hn * ny
-        hz -= hn * nz
-        p2 = hx * hx + hy * hy + hz * hz
-        if p2 > 0.0:
-            s = math.sqrt(h2 / p2)
-            hx *= s
-            hy *= s
-            hz *= s
-    return hx, hy, hz
+    hn = hx * nx + hy * ny + hz * nz
+    hx -= hn * nx
+    hy -= hn * ny
+    hz -= hn * nz
+    p2 = hx * hx + hy * hy + hz * hz
+    s = math.sqrt(h2 / (p2 if p2 > 0.0 else 1.0))
+    s = s if p2 > 0.0 else 1.0
+    return hx * s, hy * s, hz * s

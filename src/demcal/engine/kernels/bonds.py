@@ -582,6 +582,23 @@ def _bonds_blocked(
             tau_c,
             0.5 * dt,
         )
+        n_ok = 0.0
+        for t in range(n):
+            n_ok += O[17 * BLOCK_STRIDE + t]
+        if whole and n_ok == n:  # the common case: row copies, vectorised
+            _copy_row(b_state, B_FN, b0, O, 0, n)
+            _copy_row(b_state, B_FT, b0, O, 1, n)
+            _copy_row(b_state, B_FT + 1, b0, O, 2, n)
+            _copy_row(b_state, B_FT + 2, b0, O, 3, n)
+            _copy_row(b_state, B_MN, b0, O, 4, n)
+            _copy_row(b_state, B_MT, b0, O, 5, n)
+            _copy_row(b_state, B_MT + 1, b0, O, 6, n)
+            _copy_row(b_state, B_MT + 2, b0, O, 7, n)
+            for t in range(n):
+                e = b0 + t
+                for k in range(9):
+                    b_out[e, k] = O[(8 + k) * BLOCK_STRIDE + t]
+            continue
         for t in range(n):
             e = b0 + t if whole else idx[t]
             if O[17 * BLOCK_STRIDE + t] != 0.0:
@@ -626,6 +643,14 @@ def _bonds_blocked(
                     time,
                     dt,
                 )
+
+
+@njit(cache=True, inline="always")
+def _copy_row(dst, row, d0, src, k, n):
+    """dst[row, d0 : d0 + n] = src[k * BLOCK_STRIDE : k * BLOCK_STRIDE + n] (one loop LLVM
+    vectorises; a slice assignment would allocate views)."""
+    for t in range(n):
+        dst[row, d0 + t] = src[k * BLOCK_STRIDE + t]
 
 
 @njit(cache=True, inline="always")

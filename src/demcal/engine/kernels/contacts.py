@@ -1,12 +1,19 @@
 """Sphere–sphere contacts: Hertz–Mindlin (no slip, EDEM form) and rolling resistance.
 
 * :func:`hertz_mindlin` — the contact law for one contact (normal force, damping, tangential
-  spring with the Coulomb cap); the walls use the same function with R* = R, m* = m.
-* :func:`_rolling_spring` — the elastic–plastic rolling spring (EPSD, the default model);
-  the constant directional torque (CDT) is written inline in :func:`_pairs_range`.
-* reference / fast: :func:`pair_forces` (every pair of the half neighbour list; what tests and
-  ``Simulation._compute_forces`` call) runs :func:`_pairs_range` over the whole list;
-  ``step.forces_fused`` runs the same ``_pairs_range`` on fixed chunks inside the fused step.
+  spring with the Coulomb cap); the walls use the same function with R* = R, m* = m. Its body
+  is :func:`_hertz_mindlin_core`, branch-free, shared by the scalar and the vectorised kernels.
+* :func:`_rolling_spring` — the elastic–plastic rolling spring (EPSD, the default model), body
+  :func:`_rolling_core`; the constant directional torque (CDT) is written inline in
+  :func:`_pairs_range`.
+* reference: :func:`_pairs_range` — scalar, readable, one pair at a time.
+* fast: :func:`_pairs_blocked` — the same scan of the half neighbour list; pairs apart are
+  handled in the scan, touching pairs are gathered into blocks of ``PAIR_BLOCK`` and computed
+  by the vectorised :func:`_pair_block_math` (SIMD over contacts; EPSD only, CDT runs the
+  scalar kernel). Same law, same order; equal to the scalar kernel to round-off
+  (``tests/engine/test_pair_block.py``), and independent of the chunking.
+* :func:`pair_forces` (every pair; what tests and ``Simulation._compute_forces`` call) and
+  ``step.forces_fused`` (fixed chunks inside the fused step) both run ``_pairs_blocked``.
 
 Conventions (all pair kernels): ``n`` is the unit vector from i to j; a pair kernel writes the
 force *on j* (the force on i is its negative) and the torques on i and on j into its own
@@ -34,6 +41,48 @@ ROLL_EPSD = 1
 
 
 @njit(cache=True, inline="always")
+def _hertz_mindlin_core(
+    nx, ny, nz, delta, vx, vy, vz, hx, hy, hz, estar, gstar, rstar, mstar, beta, mus, dt, clip
+):
+    """:func:`hertz_mindlin` on the stored tangential displacement (hx, hy, hz) given as values;
+    returns (Fx, Fy, Fz, max(F_n, 0), new hx, hy, hz). Branch-free (selects), so that the same
+    body vectorises in :func:`_pair_block_math`."""
+    sq = math.sqrt(rstar * delta)
+    sn = 2.0 * estar * sq
+    st = 8.0 * gstar * sq
+    cd = 2.0 * SQRT_5_6 * beta  # <= 0
+    vn = vx * nx + vy * ny + vz * nz
+    fn = (4.0 / 3.0) * estar * sq * delta + cd * math.sqrt(sn * mstar) * vn
+    vtx = vx - vn * nx
+    vty = vy - vn * ny
+    vtz = vz - vn * nz
+    # rotate the stored tangential displacement into the current tangent plane
+    hx, hy, hz = _into_plane(hx, hy, hz, nx, ny, nz)
+    hx += vtx * dt
+    hy += vty * dt
+    hz += vtz * dt
+    ctd = cd * math.sqrt(st * mstar)
+    ftx = -st * hx + ctd * vtx
+    fty = -st * hy + ctd * vty
+    ftz = -st * hz + ctd * vtz
+    fnp = fn if fn > 0.0 else 0.0
+    if clip:
+        fn = fnp  # the damping would pull: the contact carries no normal force
+    cap = mus * fnp
+    ft2 = ftx * ftx + fty * fty + ftz * ftz
+    slip = ft2 > cap * cap  # Coulomb: |F_t| capped, the spring rescaled to hold it
+    s = cap / math.sqrt(ft2 if ft2 > 0.0 else 1.0)
+    s = (s if ft2 > 0.0 else 0.0) if slip else 1.0
+    ftx *= s
+    fty *= s
+    ftz *= s
+    hx = -ftx / st if slip else hx
+    hy = -fty / st if slip else hy
+    hz = -ftz / st if slip else hz
+    return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fnp, hx, hy, hz
+
+
+@njit(cache=True, inline="always")
 def hertz_mindlin(
     nx, ny, nz, delta, vx, vy, vz, hist, k, estar, gstar, rstar, mstar, beta, mus, dt, clip
 ):
@@ -50,44 +99,30 @@ def hertz_mindlin(
     velocity of j relative to i at the contact point. Returns (Fx, Fy, Fz, max(F_n, 0)), the
     last the normal force magnitude used by friction and rolling resistance.
     """
-    sq = math.sqrt(rstar * delta)
-    sn = 2.0 * estar * sq
-    st = 8.0 * gstar * sq
-    cd = 2.0 * SQRT_5_6 * beta  # <= 0
-    vn = vx * nx + vy * ny + vz * nz
-    fn = (4.0 / 3.0) * estar * sq * delta + cd * math.sqrt(sn * mstar) * vn
-    vtx = vx - vn * nx
-    vty = vy - vn * ny
-    vtz = vz - vn * nz
-    # rotate the stored tangential displacement into the current tangent plane
-    hx, hy, hz = _into_plane(hist[k, 0], hist[k, 1], hist[k, 2], nx, ny, nz)
-    hx += vtx * dt
-    hy += vty * dt
-    hz += vtz * dt
-    ctd = cd * math.sqrt(st * mstar)
-    ftx = -st * hx + ctd * vtx
-    fty = -st * hy + ctd * vty
-    ftz = -st * hz + ctd * vtz
-    fnp = fn if fn > 0.0 else 0.0
-    if clip:
-        fn = fnp  # the damping would pull: the contact carries no normal force
-    cap = mus * fnp
-    ft2 = ftx * ftx + fty * fty + ftz * ftz
-    if ft2 > cap * cap:
-        if ft2 > 0.0:
-            s = cap / math.sqrt(ft2)
-        else:
-            s = 0.0
-        ftx *= s
-        fty *= s
-        ftz *= s
-        hx = -ftx / st
-        hy = -fty / st
-        hz = -ftz / st
+    fx, fy, fz, fnp, hx, hy, hz = _hertz_mindlin_core(
+        nx,
+        ny,
+        nz,
+        delta,
+        vx,
+        vy,
+        vz,
+        hist[k, 0],
+        hist[k, 1],
+        hist[k, 2],
+        estar,
+        gstar,
+        rstar,
+        mstar,
+        beta,
+        mus,
+        dt,
+        clip,
+    )
     hist[k, 0] = hx
     hist[k, 1] = hy
     hist[k, 2] = hz
-    return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fnp
+    return fx, fy, fz, fnp
 
 
 @njit(cache=True, inline="always")
@@ -97,6 +132,23 @@ def _has_history(hist, k):
         if hist[k, c] != 0.0:
             return True
     return False
+
+
+@njit(cache=True, inline="always")
+def _rolling_core(mx, my, mz, wx, wy, wz, nx, ny, nz, kr, cap, dt):
+    """:func:`_rolling_spring` on the stored moment (mx, my, mz) given as values; returns the
+    new moment. Branch-free, like :func:`_hertz_mindlin_core`."""
+    mx, my, mz = _into_plane(mx, my, mz, nx, ny, nz)
+    wn = wx * nx + wy * ny + wz * nz
+    kdt = kr * dt
+    mx -= kdt * (wx - wn * nx)
+    my -= kdt * (wy - wn * ny)
+    mz -= kdt * (wz - wn * nz)
+    m2 = mx * mx + my * my + mz * mz
+    over = m2 > cap * cap
+    s = cap / math.sqrt(m2 if over else 1.0)
+    s = s if over else 1.0
+    return mx * s, my * s, mz * s
 
 
 @njit(cache=True, inline="always")
@@ -111,18 +163,9 @@ def _rolling_spring(hist, k, wx, wy, wz, nx, ny, nz, kr, cap, dt):
     torque). k_r = 2.25 k_n μ_r² R_r² with k_n the Hertz normal stiffness (Iwashita & Oda 1998).
     Returns the moment on the first body; the second gets −M.
     """
-    mx, my, mz = _into_plane(hist[k, 3], hist[k, 4], hist[k, 5], nx, ny, nz)
-    wn = wx * nx + wy * ny + wz * nz
-    kdt = kr * dt
-    mx -= kdt * (wx - wn * nx)
-    my -= kdt * (wy - wn * ny)
-    mz -= kdt * (wz - wn * nz)
-    m2 = mx * mx + my * my + mz * mz
-    if m2 > cap * cap:
-        s = cap / math.sqrt(m2)
-        mx *= s
-        my *= s
-        mz *= s
+    mx, my, mz = _rolling_core(
+        hist[k, 3], hist[k, 4], hist[k, 5], wx, wy, wz, nx, ny, nz, kr, cap, dt
+    )
     hist[k, 3] = mx
     hist[k, 4] = my
     hist[k, 5] = mz
@@ -154,7 +197,7 @@ def pair_forces(
     dt,
 ):
     """Hertz–Mindlin + rolling friction for every pair in the half neighbour list."""
-    _pairs_range(
+    _pairs_blocked(
         0,
         x.shape[0],
         x,
@@ -181,7 +224,7 @@ def pair_forces(
     )
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pairs_range(
     lo,
     hi,
@@ -339,3 +382,245 @@ def _pairs_range(
             c_out[k, 6] = tjx
             c_out[k, 7] = tjy
             c_out[k, 8] = tjz
+
+
+#: active contacts per block of the vectorised pair update (:func:`_pairs_blocked`) and the row
+#: stride of its scratch blocks (not a power of two, as in ``bonds``)
+PAIR_BLOCK = 64
+PAIR_STRIDE = PAIR_BLOCK + 4
+#: the block arithmetic always runs a multiple of this many lanes (the pad lanes repeat the first
+#: contact, their results are dropped), so that every contact goes through the same vector
+#: instructions whatever block it falls in: results do not depend on the chunking (threads)
+PAIR_LANES = 16
+#: rows of the gathered block: d (3), r_i, r_j, v_i (3), v_j (3), ω_i (3), ω_j (3), history (6),
+#: E*, G*, β, μ_s, μ_r, m*
+_PAIR_IN = 29
+#: rows of the results: the ``c_out`` record (9), the new history (6)
+_PAIR_OUT = 15
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _pair_block_math(n, G, O, dt, clip):
+    """The arithmetic of :func:`_pairs_range` for ``n`` touching pairs with the EPSD rolling
+    model, their data gathered into ``G`` (row k of contact t at ``G[k * PAIR_STRIDE + t]``, rows
+    as listed at ``_PAIR_IN``), results into ``O`` (``_PAIR_OUT``). The same inlined contact law
+    (:func:`_hertz_mindlin_core`, :func:`_rolling_core`) in the same order, branch-free, so LLVM
+    vectorises it (SIMD over contacts). With LLVM's reassociation the scalar kernel may round
+    differently (measured: 1e-17 N on forces of 1e-2 N); every lane runs the same instructions,
+    so a contact's numbers do not depend on its block.
+    """
+    for t in range(n):
+        dx = G[0 * PAIR_STRIDE + t]
+        dy = G[1 * PAIR_STRIDE + t]
+        dz = G[2 * PAIR_STRIDE + t]
+        ri = G[3 * PAIR_STRIDE + t]
+        rj = G[4 * PAIR_STRIDE + t]
+        wix = G[11 * PAIR_STRIDE + t]
+        wiy = G[12 * PAIR_STRIDE + t]
+        wiz = G[13 * PAIR_STRIDE + t]
+        wjx = G[14 * PAIR_STRIDE + t]
+        wjy = G[15 * PAIR_STRIDE + t]
+        wjz = G[16 * PAIR_STRIDE + t]
+        estar = G[23 * PAIR_STRIDE + t]
+        mur = G[27 * PAIR_STRIDE + t]
+        rs = ri + rj
+        d2 = dx * dx + dy * dy + dz * dz
+        dist = math.sqrt(d2)
+        nx = dx / dist
+        ny = dy / dist
+        nz = dz / dist
+        delta = rs - dist
+        ai = ri - 0.5 * delta
+        aj = rj - 0.5 * delta
+        cix, ciy, ciz = _cross(wix, wiy, wiz, ai * nx, ai * ny, ai * nz)
+        cjx, cjy, cjz = _cross(wjx, wjy, wjz, -aj * nx, -aj * ny, -aj * nz)
+        vx = G[8 * PAIR_STRIDE + t] + cjx - G[5 * PAIR_STRIDE + t] - cix
+        vy = G[9 * PAIR_STRIDE + t] + cjy - G[6 * PAIR_STRIDE + t] - ciy
+        vz = G[10 * PAIR_STRIDE + t] + cjz - G[7 * PAIR_STRIDE + t] - ciz
+        rstar = ri * rj / (ri + rj)
+        fx, fy, fz, fn, hx, hy, hz = _hertz_mindlin_core(
+            nx,
+            ny,
+            nz,
+            delta,
+            vx,
+            vy,
+            vz,
+            G[17 * PAIR_STRIDE + t],
+            G[18 * PAIR_STRIDE + t],
+            G[19 * PAIR_STRIDE + t],
+            estar,
+            G[24 * PAIR_STRIDE + t],
+            rstar,
+            G[28 * PAIR_STRIDE + t],
+            G[25 * PAIR_STRIDE + t],
+            G[26 * PAIR_STRIDE + t],
+            dt,
+            clip,
+        )
+        tix, tiy, tiz = _cross(ai * nx, ai * ny, ai * nz, -fx, -fy, -fz)
+        tjx, tjy, tjz = _cross(-aj * nx, -aj * ny, -aj * nz, fx, fy, fz)
+        roll = (mur > 0.0) & (fn > 0.0)
+        rr = 0.5 * (ri + rj)
+        kr = 2.25 * (2.0 * estar * math.sqrt(rstar * delta)) * (mur * rr) ** 2
+        m0x = G[20 * PAIR_STRIDE + t]
+        m0y = G[21 * PAIR_STRIDE + t]
+        m0z = G[22 * PAIR_STRIDE + t]
+        mx, my, mz = _rolling_core(
+            m0x, m0y, m0z, wix - wjx, wiy - wjy, wiz - wjz, nx, ny, nz, kr, mur * fn * rr, dt
+        )
+        O[0 * PAIR_STRIDE + t] = fx
+        O[1 * PAIR_STRIDE + t] = fy
+        O[2 * PAIR_STRIDE + t] = fz
+        O[3 * PAIR_STRIDE + t] = tix + mx if roll else tix
+        O[4 * PAIR_STRIDE + t] = tiy + my if roll else tiy
+        O[5 * PAIR_STRIDE + t] = tiz + mz if roll else tiz
+        O[6 * PAIR_STRIDE + t] = tjx - mx if roll else tjx
+        O[7 * PAIR_STRIDE + t] = tjy - my if roll else tjy
+        O[8 * PAIR_STRIDE + t] = tjz - mz if roll else tjz
+        O[9 * PAIR_STRIDE + t] = hx
+        O[10 * PAIR_STRIDE + t] = hy
+        O[11 * PAIR_STRIDE + t] = hz
+        O[12 * PAIR_STRIDE + t] = mx if roll else m0x
+        O[13 * PAIR_STRIDE + t] = my if roll else m0y
+        O[14 * PAIR_STRIDE + t] = mz if roll else m0z
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _pair_block_flush(n, idx, G, O, c_hist, c_out, dt, clip):
+    """Run :func:`_pair_block_math` on the ``n`` contacts gathered in ``G`` (padded to a
+    multiple of ``PAIR_LANES`` with copies of the first) and write their ``c_out`` records and
+    histories (contact k = ``idx[t]``)."""
+    m = (n + PAIR_LANES - 1) // PAIR_LANES * PAIR_LANES
+    for row in range(_PAIR_IN):
+        first = G[row * PAIR_STRIDE]
+        for t in range(n, m):
+            G[row * PAIR_STRIDE + t] = first
+    _pair_block_math(m, G, O, dt, clip)
+    for t in range(n):
+        k = np.uint64(idx[t])
+        for c in range(9):
+            c_out[k, c] = O[c * PAIR_STRIDE + t]
+        for c in range(HIST_COLUMNS):
+            c_hist[k, c] = O[(9 + c) * PAIR_STRIDE + t]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _pairs_blocked(
+    lo,
+    hi,
+    x,
+    v,
+    w,
+    r,
+    inertia,
+    fixed,
+    mat,
+    c_ptr,
+    c_j,
+    c_hist,
+    c_act,
+    c_out,
+    p_estar,
+    p_gstar,
+    p_beta,
+    p_mus,
+    p_mur,
+    roll_model,
+    clip_normal,
+    mass,
+    dt,
+):
+    """Items lo..hi-1 of ``pair_forces``, same results to round-off as :func:`_pairs_range`:
+    the pairs are scanned in the same order, pairs apart are handled in the scan, touching ones
+    are gathered into blocks of ``PAIR_BLOCK`` and computed by the vectorised
+    :func:`_pair_block_math` (EPSD rolling model; the constant directional torque, which
+    depends on the spheres' inertia and a per-pair branch, runs the scalar kernel)."""
+    if roll_model != ROLL_EPSD:
+        _pairs_range(
+            lo,
+            hi,
+            x,
+            v,
+            w,
+            r,
+            inertia,
+            fixed,
+            mat,
+            c_ptr,
+            c_j,
+            c_hist,
+            c_act,
+            c_out,
+            p_estar,
+            p_gstar,
+            p_beta,
+            p_mus,
+            p_mur,
+            roll_model,
+            clip_normal,
+            mass,
+            dt,
+        )
+        return
+    G = np.empty(_PAIR_IN * PAIR_STRIDE)
+    O = np.empty(_PAIR_OUT * PAIR_STRIDE)
+    idx = np.empty(PAIR_BLOCK, dtype=np.int64)
+    n = np.int64(0)
+    one = np.uint64(1)
+    for i_ in range(lo, hi):
+        i = np.uint64(i_)
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        ri = r[i]
+        for k_ in range(c_ptr[i], c_ptr[i + one]):
+            k = np.uint64(k_)
+            j = np.uint64(c_j[k])
+            dx = x[j, 0] - xi0
+            dy = x[j, 1] - xi1
+            dz = x[j, 2] - xi2
+            rs = ri + r[j]
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 >= rs * rs:  # apart: as in _pairs_range
+                if c_act[k]:
+                    c_act[k] = 0
+                    for c in range(c_hist.shape[1]):
+                        c_hist[k, c] = 0.0
+                continue
+            c_act[k] = 1
+            idx[n] = k_
+            mi = np.uint64(mat[i])
+            mj = np.uint64(mat[j])
+            if fixed[i] and fixed[j]:
+                mstar = 0.5 * (mass[i] + mass[j])
+            elif fixed[i]:
+                mstar = mass[j]
+            elif fixed[j]:
+                mstar = mass[i]
+            else:
+                mstar = mass[i] * mass[j] / (mass[i] + mass[j])
+            G[0 * PAIR_STRIDE + n] = dx
+            G[1 * PAIR_STRIDE + n] = dy
+            G[2 * PAIR_STRIDE + n] = dz
+            G[3 * PAIR_STRIDE + n] = ri
+            G[4 * PAIR_STRIDE + n] = r[j]
+            for c in range(3):
+                G[(5 + c) * PAIR_STRIDE + n] = v[i, c]
+                G[(8 + c) * PAIR_STRIDE + n] = v[j, c]
+                G[(11 + c) * PAIR_STRIDE + n] = w[i, c]
+                G[(14 + c) * PAIR_STRIDE + n] = w[j, c]
+            for c in range(HIST_COLUMNS):
+                G[(17 + c) * PAIR_STRIDE + n] = c_hist[k, c]
+            G[23 * PAIR_STRIDE + n] = p_estar[mi, mj]
+            G[24 * PAIR_STRIDE + n] = p_gstar[mi, mj]
+            G[25 * PAIR_STRIDE + n] = p_beta[mi, mj]
+            G[26 * PAIR_STRIDE + n] = p_mus[mi, mj]
+            G[27 * PAIR_STRIDE + n] = p_mur[mi, mj]
+            G[28 * PAIR_STRIDE + n] = mstar
+            n += 1
+            if n == PAIR_BLOCK:
+                _pair_block_flush(n, idx, G, O, c_hist, c_out, dt, clip_normal)
+                n = 0
+    if n > 0:
+        _pair_block_flush(n, idx, G, O, c_hist, c_out, dt, clip_normal)

@@ -14,7 +14,7 @@ import math
 from numba import njit, prange
 
 from demcal.engine.kernels.bonds import _block_start, _bonds_blocked
-from demcal.engine.kernels.contacts import _pairs_range
+from demcal.engine.kernels.contacts import _pairs_blocked
 from demcal.engine.kernels.integration import gather_kick, kick_drift
 from demcal.engine.kernels.walls import _walls_range, mesh_kinematics, sum_wall_rows
 
@@ -97,7 +97,7 @@ def forces_fused(
     nb = b_i.shape[0]
     n_rows = w_rows.shape[0]
     for ch in prange(nch):
-        _pairs_range(
+        _pairs_blocked(
             ch * n_p // nch,
             (ch + 1) * n_p // nch,
             x,
