@@ -78,8 +78,8 @@ def kick_check(
     n_rebuild = 0
     n_bad = 0
     for p in prange(x.shape[0]):
+        im = h / mass[p]
         if not fixed[p]:
-            im = h / mass[p]
             ii = h / inertia[p]
             for c in range(3):
                 fc = f[p, c]
@@ -111,7 +111,7 @@ def kick_check(
             for c in range(3):
                 vn = v[p, c]
                 if not fixed[p]:
-                    vn += f[p, c] * h / mass[p]
+                    vn += f[p, c] * im  # the next kick (without local damping)
                 dc = x[p, c] + vn * dt - x_build[p, c]
                 d2 += dc * dc
             if d2 > half_skin2:
@@ -308,8 +308,8 @@ def _gather_kick_range(
         tq[p, 0] = tx
         tq[p, 1] = ty
         tq[p, 2] = tz
+        im = h / mass[p]
         if not fixed[p]:
-            im = h / mass[p]
             ii = h / inertia[p]
             for c in range(3):
                 fc = f[p, c]
@@ -341,7 +341,7 @@ def _gather_kick_range(
             for c in range(3):
                 vn = v[p, c]
                 if not fixed[p]:
-                    vn += f[p, c] * h / mass[p]
+                    vn += f[p, c] * im  # the next kick (without local damping)
                 dc = x[p, c] + vn * dt - x_build[p, c]
                 d2 += dc * dc
             if d2 > half_skin2:
