@@ -352,10 +352,14 @@ class Simulation:
         ent = np.concatenate([np.arange(m, dtype=_I64) * 2, np.arange(m, dtype=_I64) * 2 + 1])
         live = ends >= 0  # −1: that end's sphere was removed (left the domain)
         ends, ent = ends[live], ent[live]
-        order = np.lexsort((ent, ends))
+        # per sphere p: first the bonds where it is j (slot 2p), then those where it is i (slot
+        # 2p + 1), each by bond index; pb_ptr[2p] .. pb_ptr[2p + 2] bound the two runs, so the
+        # gather needs no per-entry branch on the end (a mispredicted branch per sphere and run)
+        is_i = 1 - (ent & 1)
+        order = np.lexsort((ent, is_i, ends))
         self._pb_ent = np.ascontiguousarray(ent[order])
-        self._pb_ptr = np.zeros(n + 1, dtype=_I64)
-        np.add.at(self._pb_ptr, ends + 1, 1)
+        self._pb_ptr = np.zeros(2 * n + 1, dtype=_I64)
+        np.add.at(self._pb_ptr, 2 * ends + is_i + 1, 1)
         self._pb_ptr = np.cumsum(self._pb_ptr)
         bp = self.bond_params
         if bp is None:

@@ -174,24 +174,24 @@ def gather(
                 tx += c_out[k, 6]
                 ty += c_out[k, 7]
                 tz += c_out[k, 8]
-        for q in range(pb_ptr[p], pb_ptr[p + 1]):
-            e = pb_ent[q]
-            b = e >> 1
+        for q in range(pb_ptr[2 * p], pb_ptr[2 * p + 1]):  # p is j of bond b: +F
+            b = pb_ent[q] >> 1
             if b_intact[b]:
-                if e & 1:  # p is j of bond b
-                    fx += b_out[b, 0]
-                    fy += b_out[b, 1]
-                    fz += b_out[b, 2]
-                    tx += b_out[b, 6]
-                    ty += b_out[b, 7]
-                    tz += b_out[b, 8]
-                else:
-                    fx -= b_out[b, 0]
-                    fy -= b_out[b, 1]
-                    fz -= b_out[b, 2]
-                    tx += b_out[b, 3]
-                    ty += b_out[b, 4]
-                    tz += b_out[b, 5]
+                fx += b_out[b, 0]
+                fy += b_out[b, 1]
+                fz += b_out[b, 2]
+                tx += b_out[b, 6]
+                ty += b_out[b, 7]
+                tz += b_out[b, 8]
+        for q in range(pb_ptr[2 * p + 1], pb_ptr[2 * p + 2]):  # p is i of bond b: -F
+            b = pb_ent[q] >> 1
+            if b_intact[b]:
+                fx -= b_out[b, 0]
+                fy -= b_out[b, 1]
+                fz -= b_out[b, 2]
+                tx += b_out[b, 3]
+                ty += b_out[b, 4]
+                tz += b_out[b, 5]
         row = w_rowof[p]
         if row >= 0:
             fx += w_fp[row, 0]
@@ -276,24 +276,25 @@ def _gather_kick_range(
                 tx += c_out[k, 6]
                 ty += c_out[k, 7]
                 tz += c_out[k, 8]
-        for q in range(pb_ptr[p], pb_ptr[p + one]):
-            e = pb_ent[q]
-            b = np.uint64(e >> 1)
+        two = np.uint64(2)
+        for q in range(pb_ptr[two * p], pb_ptr[two * p + one]):  # p is j of bond b: +F
+            b = np.uint64(pb_ent[q] >> 1)
             if b_intact[b]:
-                if e & 1:  # p is j of bond b
-                    fx += b_out[b, 0]
-                    fy += b_out[b, 1]
-                    fz += b_out[b, 2]
-                    tx += b_out[b, 6]
-                    ty += b_out[b, 7]
-                    tz += b_out[b, 8]
-                else:
-                    fx -= b_out[b, 0]
-                    fy -= b_out[b, 1]
-                    fz -= b_out[b, 2]
-                    tx += b_out[b, 3]
-                    ty += b_out[b, 4]
-                    tz += b_out[b, 5]
+                fx += b_out[b, 0]
+                fy += b_out[b, 1]
+                fz += b_out[b, 2]
+                tx += b_out[b, 6]
+                ty += b_out[b, 7]
+                tz += b_out[b, 8]
+        for q in range(pb_ptr[two * p + one], pb_ptr[two * p + two]):  # p is i: -F
+            b = np.uint64(pb_ent[q] >> 1)
+            if b_intact[b]:
+                fx -= b_out[b, 0]
+                fy -= b_out[b, 1]
+                fz -= b_out[b, 2]
+                tx += b_out[b, 3]
+                ty += b_out[b, 4]
+                tz += b_out[b, 5]
         row = w_rowof[p]
         if row >= 0:
             fx += w_fp[row, 0]
