@@ -121,3 +121,39 @@ def test_cdt_rolling_runs_the_scalar_kernel():
     new = _run([(K._pairs_blocked, 0, n)], arrays, tables, mass, roll=K.ROLL_CDT)
     for k in ref:
         np.testing.assert_array_equal(new[k], ref[k])
+
+
+def test_block_lanes_do_not_depend_on_position_or_block_size():
+    """The padding argument in numbers: a contact's results are the same bits in any lane of a
+    block of 64 and in a block of 16 (no lane runs other instructions)."""
+    rng = np.random.default_rng(11)
+    m = K.PAIR_BLOCK
+    S = K.PAIR_STRIDE
+    rows = np.zeros((K._PAIR_IN, m))
+    r = rng.uniform(0.9e-3, 1.1e-3, (2, m))
+    d = rng.normal(size=(3, m))
+    d *= (0.97 * (r[0] + r[1]) / np.linalg.norm(d, axis=0))[None, :]  # 3 % overlap
+    rows[0:3], rows[3], rows[4] = d, r[0], r[1]
+    rows[5:11] = rng.normal(0.0, 0.05, (6, m))  # v_i, v_j
+    rows[11:17] = rng.normal(0.0, 30.0, (6, m))  # ω_i, ω_j
+    rows[17:20] = rng.normal(0.0, 1e-6, (3, m))
+    rows[20:23] = rng.normal(0.0, 1e-7, (3, m))
+    rows[17:20, ::5] = rng.normal(0.0, 1e-4, (3, rows[17, ::5].size))  # sliding
+    rows[23], rows[24], rows[25] = 4.6e6, 1.7e6, -0.3
+    rows[26], rows[27], rows[28] = 0.5, 0.05, 2.0e-6
+
+    def run(cols, n):
+        G = np.zeros(K._PAIR_IN * S)
+        for k in range(K._PAIR_IN):
+            G[k * S : k * S + n] = rows[k, cols]
+        O = np.zeros(K._PAIR_OUT * S)
+        K._pair_block_math(np.int64(n), G, O, 1e-6, True)
+        return np.array([O[k * S : k * S + n] for k in range(K._PAIR_OUT)])
+
+    ref = run(np.arange(m), m)
+    assert np.all(np.isfinite(ref)) and np.any(ref[0] != 0.0)
+    rev = run(np.arange(m)[::-1], m)
+    np.testing.assert_array_equal(rev[:, ::-1], ref)
+    for start in (0, 16, 48):
+        part = run(np.arange(start, start + K.PAIR_LANES), K.PAIR_LANES)
+        np.testing.assert_array_equal(part, ref[:, start : start + K.PAIR_LANES])
