@@ -37,6 +37,8 @@ BLOCK_STRIDE = BOND_BLOCK + 4
 #: (3 rows, N·m) — the elastic (stored) parts, on the second sphere of the pair
 B_LEN0, B_LMAX, B_FN, B_MN, B_FT, B_MT = 0, 1, 2, 3, 4, 7
 BOND_ROWS = 10
+#: the state row of each of the first 8 result rows of ``_bond_block_math``
+_STATE_ROW = np.array([B_FN, B_FT, B_FT + 1, B_FT + 2, B_MN, B_MT, B_MT + 1, B_MT + 2], np.uint64)
 
 
 @njit(cache=True, inline="always")
@@ -345,29 +347,30 @@ def _bond_block_math(
     1e-4 (length factor by its Taylor series) and no breakage; the same series and thresholds
     as the scalar code. Any other bond gets 0.0 in row 17 and is redone by ``_bonds_range``.
     """
-    for t in range(n):
-        dx = G[0 * BLOCK_STRIDE + t]
-        dy = G[1 * BLOCK_STRIDE + t]
-        dz = G[2 * BLOCK_STRIDE + t]
+    for t_ in range(n):
+        t = np.uint64(t_)  # unsigned: no wrap-around selects in the vector body
+        dx = G[np.uint64(0 * BLOCK_STRIDE) + t]
+        dy = G[np.uint64(1 * BLOCK_STRIDE) + t]
+        dz = G[np.uint64(2 * BLOCK_STRIDE) + t]
         ln = math.sqrt(dx * dx + dy * dy + dz * dz)
         il = 1.0 / ln
         nx = dx * il
         ny = dy * il
         nz = dz * il
-        ai = 0.5 * (ln + G[3 * BLOCK_STRIDE + t])
+        ai = 0.5 * (ln + G[np.uint64(3 * BLOCK_STRIDE) + t])
         aj = ln - ai
-        wix = G[4 * BLOCK_STRIDE + t]
-        wiy = G[5 * BLOCK_STRIDE + t]
-        wiz = G[6 * BLOCK_STRIDE + t]
-        wjx = G[7 * BLOCK_STRIDE + t]
-        wjy = G[8 * BLOCK_STRIDE + t]
-        wjz = G[9 * BLOCK_STRIDE + t]
+        wix = G[np.uint64(4 * BLOCK_STRIDE) + t]
+        wiy = G[np.uint64(5 * BLOCK_STRIDE) + t]
+        wiz = G[np.uint64(6 * BLOCK_STRIDE) + t]
+        wjx = G[np.uint64(7 * BLOCK_STRIDE) + t]
+        wjy = G[np.uint64(8 * BLOCK_STRIDE) + t]
+        wjz = G[np.uint64(9 * BLOCK_STRIDE) + t]
         sx = ai * wix + aj * wjx
         sy = ai * wiy + aj * wjy
         sz = ai * wiz + aj * wjz
-        vx = G[10 * BLOCK_STRIDE + t] - (sy * nz - sz * ny)
-        vy = G[11 * BLOCK_STRIDE + t] - (sz * nx - sx * nz)
-        vz = G[12 * BLOCK_STRIDE + t] - (sx * ny - sy * nx)
+        vx = G[np.uint64(10 * BLOCK_STRIDE) + t] - (sy * nz - sz * ny)
+        vy = G[np.uint64(11 * BLOCK_STRIDE) + t] - (sz * nx - sx * nz)
+        vz = G[np.uint64(12 * BLOCK_STRIDE) + t] - (sx * ny - sy * nx)
         vn = vx * nx + vy * ny + vz * nz
         vtx = vx - vn * nx
         vty = vy - vn * ny
@@ -383,12 +386,12 @@ def _bond_block_math(
         t2 = theta * theta
         cth = 1.0 - 0.5 * t2 * (1.0 - t2 / 12.0)
         sth = theta * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0))
-        fx0 = S[B_FT, s0 + t]
-        fy0 = S[B_FT + 1, s0 + t]
-        fz0 = S[B_FT + 2, s0 + t]
-        mx0 = S[B_MT, s0 + t]
-        my0 = S[B_MT + 1, s0 + t]
-        mz0 = S[B_MT + 2, s0 + t]
+        fx0 = S[np.uint64(B_FT), np.uint64(s0) + t]
+        fy0 = S[np.uint64(B_FT + 1), np.uint64(s0) + t]
+        fz0 = S[np.uint64(B_FT + 2), np.uint64(s0) + t]
+        mx0 = S[np.uint64(B_MT), np.uint64(s0) + t]
+        my0 = S[np.uint64(B_MT + 1), np.uint64(s0) + t]
+        mz0 = S[np.uint64(B_MT + 2), np.uint64(s0) + t]
         mf = fx0 * fx0 + fy0 * fy0 + fz0 * fz0
         mm = mx0 * mx0 + my0 * my0 + mz0 * mz0
         pf = fx0 * nx + fy0 * ny + fz0 * nz
@@ -409,14 +412,14 @@ def _bond_block_math(
         mtx = mx * cth + (ny * mz - nz * my) * sth - kbdt * wtx
         mty = my * cth + (nz * mx - nx * mz) * sth - kbdt * wty
         mtz = mz * cth + (nx * my - ny * mx) * sth - kbdt * wtz
-        fn = -kn * (ln - S[B_LEN0, s0 + t])
-        mn = S[B_MN, s0 + t] - ktdt * wn
+        fn = -kn * (ln - S[np.uint64(B_LEN0), np.uint64(s0) + t])
+        mn = S[np.uint64(B_MN), np.uint64(s0) + t] - ktdt * wn
         rs = sigma_c + fn * inv_a
         rt = tau_c - abs(mn) * c_twist
         mt2 = (mtx * mtx + mty * mty + mtz * mtz) * (c_bend * c_bend)
         ft2 = (ftx * ftx + fty * fty + ftz * ftz) * (inv_a * inv_a)
         ok = (
-            (ln <= S[B_LMAX, s0 + t])
+            (ln <= S[np.uint64(B_LMAX), np.uint64(s0) + t])
             & (abs(theta) < 1e-2)
             & (rf < 1e-4)
             & (rm < 1e-4)
@@ -425,19 +428,19 @@ def _bond_block_math(
             & (mt2 <= rs * rs)
             & (ft2 <= rt * rt)
         )
-        O[0 * BLOCK_STRIDE + t] = fn
-        O[1 * BLOCK_STRIDE + t] = ftx
-        O[2 * BLOCK_STRIDE + t] = fty
-        O[3 * BLOCK_STRIDE + t] = ftz
-        O[4 * BLOCK_STRIDE + t] = mn
-        O[5 * BLOCK_STRIDE + t] = mtx
-        O[6 * BLOCK_STRIDE + t] = mty
-        O[7 * BLOCK_STRIDE + t] = mtz
-        O[17 * BLOCK_STRIDE + t] = 1.0 if ok else 0.0
-        cn = G[13 * BLOCK_STRIDE + t]
-        cs = G[14 * BLOCK_STRIDE + t]
-        ct = G[15 * BLOCK_STRIDE + t]
-        cb = G[16 * BLOCK_STRIDE + t]
+        O[np.uint64(0 * BLOCK_STRIDE) + t] = fn
+        O[np.uint64(1 * BLOCK_STRIDE) + t] = ftx
+        O[np.uint64(2 * BLOCK_STRIDE) + t] = fty
+        O[np.uint64(3 * BLOCK_STRIDE) + t] = ftz
+        O[np.uint64(4 * BLOCK_STRIDE) + t] = mn
+        O[np.uint64(5 * BLOCK_STRIDE) + t] = mtx
+        O[np.uint64(6 * BLOCK_STRIDE) + t] = mty
+        O[np.uint64(7 * BLOCK_STRIDE) + t] = mtz
+        O[np.uint64(17 * BLOCK_STRIDE) + t] = 1.0 if ok else 0.0
+        cn = G[np.uint64(13 * BLOCK_STRIDE) + t]
+        cs = G[np.uint64(14 * BLOCK_STRIDE) + t]
+        ct = G[np.uint64(15 * BLOCK_STRIDE) + t]
+        cb = G[np.uint64(16 * BLOCK_STRIDE) + t]
         fn -= cn * vn
         ftx -= cs * vtx
         fty -= cs * vty
@@ -452,15 +455,15 @@ def _bond_block_math(
         qx = ny * fz - nz * fy
         qy = nz * fx - nx * fz
         qz = nx * fy - ny * fx
-        O[8 * BLOCK_STRIDE + t] = fx
-        O[9 * BLOCK_STRIDE + t] = fy
-        O[10 * BLOCK_STRIDE + t] = fz
-        O[11 * BLOCK_STRIDE + t] = -ai * qx - mn * nx - mtx
-        O[12 * BLOCK_STRIDE + t] = -ai * qy - mn * ny - mty
-        O[13 * BLOCK_STRIDE + t] = -ai * qz - mn * nz - mtz
-        O[14 * BLOCK_STRIDE + t] = -aj * qx + mn * nx + mtx
-        O[15 * BLOCK_STRIDE + t] = -aj * qy + mn * ny + mty
-        O[16 * BLOCK_STRIDE + t] = -aj * qz + mn * nz + mtz
+        O[np.uint64(8 * BLOCK_STRIDE) + t] = fx
+        O[np.uint64(9 * BLOCK_STRIDE) + t] = fy
+        O[np.uint64(10 * BLOCK_STRIDE) + t] = fz
+        O[np.uint64(11 * BLOCK_STRIDE) + t] = -ai * qx - mn * nx - mtx
+        O[np.uint64(12 * BLOCK_STRIDE) + t] = -ai * qy - mn * ny - mty
+        O[np.uint64(13 * BLOCK_STRIDE) + t] = -ai * qz - mn * nz - mtz
+        O[np.uint64(14 * BLOCK_STRIDE) + t] = -aj * qx + mn * nx + mtx
+        O[np.uint64(15 * BLOCK_STRIDE) + t] = -aj * qy + mn * ny + mty
+        O[np.uint64(16 * BLOCK_STRIDE) + t] = -aj * qz + mn * nz + mtz
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -519,25 +522,26 @@ def _bonds_blocked(
     for b0 in range(lo, hi, BOND_BLOCK):
         b1 = min(b0 + BOND_BLOCK, hi)
         n = np.int64(0)  # not the literal 0: that would compile _bond_block_math twice
-        for b in range(b0, b1):
+        u = np.uint64(0)  # n, unsigned: a signed index costs a wrap-around test per store
+        for b_ in range(b0, b1):
+            b = np.uint64(b_)  # unsigned indices: no negative-index wrap-around code
             if b_intact[b]:
-                # unsigned: no negative-index wrap-around code on each of the 19 loads
                 i = np.uint64(b_i[b])
                 j = np.uint64(b_j[b])
-                idx[n] = b
-                G[0 * BLOCK_STRIDE + n] = x[j, 0] - x[i, 0]
-                G[1 * BLOCK_STRIDE + n] = x[j, 1] - x[i, 1]
-                G[2 * BLOCK_STRIDE + n] = x[j, 2] - x[i, 2]
-                G[3 * BLOCK_STRIDE + n] = r[i] - r[j]
-                G[4 * BLOCK_STRIDE + n] = w[i, 0]
-                G[5 * BLOCK_STRIDE + n] = w[i, 1]
-                G[6 * BLOCK_STRIDE + n] = w[i, 2]
-                G[7 * BLOCK_STRIDE + n] = w[j, 0]
-                G[8 * BLOCK_STRIDE + n] = w[j, 1]
-                G[9 * BLOCK_STRIDE + n] = w[j, 2]
-                G[10 * BLOCK_STRIDE + n] = v[j, 0] - v[i, 0]
-                G[11 * BLOCK_STRIDE + n] = v[j, 1] - v[i, 1]
-                G[12 * BLOCK_STRIDE + n] = v[j, 2] - v[i, 2]
+                idx[u] = b_
+                G[np.uint64(0 * BLOCK_STRIDE) + u] = x[j, 0] - x[i, 0]
+                G[np.uint64(1 * BLOCK_STRIDE) + u] = x[j, 1] - x[i, 1]
+                G[np.uint64(2 * BLOCK_STRIDE) + u] = x[j, 2] - x[i, 2]
+                G[np.uint64(3 * BLOCK_STRIDE) + u] = r[i] - r[j]
+                G[np.uint64(4 * BLOCK_STRIDE) + u] = w[i, 0]
+                G[np.uint64(5 * BLOCK_STRIDE) + u] = w[i, 1]
+                G[np.uint64(6 * BLOCK_STRIDE) + u] = w[i, 2]
+                G[np.uint64(7 * BLOCK_STRIDE) + u] = w[j, 0]
+                G[np.uint64(8 * BLOCK_STRIDE) + u] = w[j, 1]
+                G[np.uint64(9 * BLOCK_STRIDE) + u] = w[j, 2]
+                G[np.uint64(10 * BLOCK_STRIDE) + u] = v[j, 0] - v[i, 0]
+                G[np.uint64(11 * BLOCK_STRIDE) + u] = v[j, 1] - v[i, 1]
+                G[np.uint64(12 * BLOCK_STRIDE) + u] = v[j, 2] - v[i, 2]
                 if zeta > 0.0:
                     if fixed[i]:
                         ms = mass[j]
@@ -548,11 +552,12 @@ def _bonds_blocked(
                     else:
                         ms = mass[i] * mass[j] / (mass[i] + mass[j])
                         js = inertia[i] * inertia[j] / (inertia[i] + inertia[j])
-                    G[13 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kn * ms)
-                    G[14 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(ks * ms)
-                    G[15 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kt * js)
-                    G[16 * BLOCK_STRIDE + n] = 2.0 * zeta * math.sqrt(kb * js)
+                    G[np.uint64(13 * BLOCK_STRIDE) + u] = 2.0 * zeta * math.sqrt(kn * ms)
+                    G[np.uint64(14 * BLOCK_STRIDE) + u] = 2.0 * zeta * math.sqrt(ks * ms)
+                    G[np.uint64(15 * BLOCK_STRIDE) + u] = 2.0 * zeta * math.sqrt(kt * js)
+                    G[np.uint64(16 * BLOCK_STRIDE) + u] = 2.0 * zeta * math.sqrt(kb * js)
                 n += 1
+                u += np.uint64(1)
         if n == 0:
             continue
         whole = n == b1 - b0
@@ -560,9 +565,10 @@ def _bonds_blocked(
             S = b_state
             s0 = b0
         else:
-            for k in range(BOND_ROWS):
+            for k_ in range(BOND_ROWS):
+                k = np.uint64(k_)
                 for t in range(n):
-                    C[k, t] = b_state[k, idx[t]]
+                    C[k, np.uint64(t)] = b_state[k, np.uint64(idx[t])]
             S = C
             s0 = 0
         _bond_block_math(
@@ -584,7 +590,7 @@ def _bonds_blocked(
         )
         n_ok = 0.0
         for t in range(n):
-            n_ok += O[17 * BLOCK_STRIDE + t]
+            n_ok += O[np.uint64(17 * BLOCK_STRIDE) + np.uint64(t)]
         if whole and n_ok == n:  # the common case: row copies, vectorised
             _copy_row(b_state, B_FN, b0, O, 0, n)
             _copy_row(b_state, B_FT, b0, O, 1, n)
@@ -594,24 +600,24 @@ def _bonds_blocked(
             _copy_row(b_state, B_MT, b0, O, 5, n)
             _copy_row(b_state, B_MT + 1, b0, O, 6, n)
             _copy_row(b_state, B_MT + 2, b0, O, 7, n)
-            for t in range(n):
-                e = b0 + t
-                for k in range(9):
-                    b_out[e, k] = O[(8 + k) * BLOCK_STRIDE + t]
+            for t_ in range(n):
+                t = np.uint64(t_)
+                e = np.uint64(b0) + t
+                for k_ in range(9):
+                    k = np.uint64(k_)
+                    b_out[e, k] = O[(np.uint64(8) + k) * np.uint64(BLOCK_STRIDE) + t]
             continue
-        for t in range(n):
-            e = b0 + t if whole else idx[t]
-            if O[17 * BLOCK_STRIDE + t] != 0.0:
-                b_state[B_FN, e] = O[0 * BLOCK_STRIDE + t]
-                b_state[B_FT, e] = O[1 * BLOCK_STRIDE + t]
-                b_state[B_FT + 1, e] = O[2 * BLOCK_STRIDE + t]
-                b_state[B_FT + 2, e] = O[3 * BLOCK_STRIDE + t]
-                b_state[B_MN, e] = O[4 * BLOCK_STRIDE + t]
-                b_state[B_MT, e] = O[5 * BLOCK_STRIDE + t]
-                b_state[B_MT + 1, e] = O[6 * BLOCK_STRIDE + t]
-                b_state[B_MT + 2, e] = O[7 * BLOCK_STRIDE + t]
-                for k in range(9):
-                    b_out[e, k] = O[(8 + k) * BLOCK_STRIDE + t]
+        for t_ in range(n):
+            t = np.uint64(t_)
+            e = b0 + t_ if whole else idx[t]
+            if O[np.uint64(17 * BLOCK_STRIDE) + t] != 0.0:
+                u = np.uint64(e)
+                for k_ in range(8):  # new F_n, F_t, M_n, M_t: O rows 0-7 in that order
+                    k = np.uint64(k_)
+                    b_state[_STATE_ROW[k], u] = O[k * np.uint64(BLOCK_STRIDE) + t]
+                for k_ in range(9):
+                    k = np.uint64(k_)
+                    b_out[u, k] = O[(np.uint64(8) + k) * np.uint64(BLOCK_STRIDE) + t]
             else:
                 _bonds_range(
                     e,
@@ -649,8 +655,10 @@ def _bonds_blocked(
 def _copy_row(dst, row, d0, src, k, n):
     """dst[row, d0 : d0 + n] = src[k * BLOCK_STRIDE : k * BLOCK_STRIDE + n] (one loop LLVM
     vectorises; a slice assignment would allocate views)."""
-    for t in range(n):
-        dst[row, d0 + t] = src[k * BLOCK_STRIDE + t]
+    r = np.uint64(row)
+    for t_ in range(n):
+        t = np.uint64(t_)  # unsigned: a signed index stops LLVM vectorising (3x slower)
+        dst[r, np.uint64(d0) + t] = src[np.uint64(k * BLOCK_STRIDE) + t]
 
 
 @njit(cache=True, inline="always")

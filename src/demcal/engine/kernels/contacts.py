@@ -409,20 +409,21 @@ def _pair_block_math(n, G, O, dt, clip):
     differently (measured: 1e-17 N on forces of 1e-2 N); every lane runs the same instructions,
     so a contact's numbers do not depend on its block.
     """
-    for t in range(n):
-        dx = G[0 * PAIR_STRIDE + t]
-        dy = G[1 * PAIR_STRIDE + t]
-        dz = G[2 * PAIR_STRIDE + t]
-        ri = G[3 * PAIR_STRIDE + t]
-        rj = G[4 * PAIR_STRIDE + t]
-        wix = G[11 * PAIR_STRIDE + t]
-        wiy = G[12 * PAIR_STRIDE + t]
-        wiz = G[13 * PAIR_STRIDE + t]
-        wjx = G[14 * PAIR_STRIDE + t]
-        wjy = G[15 * PAIR_STRIDE + t]
-        wjz = G[16 * PAIR_STRIDE + t]
-        estar = G[23 * PAIR_STRIDE + t]
-        mur = G[27 * PAIR_STRIDE + t]
+    for t_ in range(n):
+        t = np.uint64(t_)  # unsigned: no wrap-around selects in the vector body
+        dx = G[np.uint64(0 * PAIR_STRIDE) + t]
+        dy = G[np.uint64(1 * PAIR_STRIDE) + t]
+        dz = G[np.uint64(2 * PAIR_STRIDE) + t]
+        ri = G[np.uint64(3 * PAIR_STRIDE) + t]
+        rj = G[np.uint64(4 * PAIR_STRIDE) + t]
+        wix = G[np.uint64(11 * PAIR_STRIDE) + t]
+        wiy = G[np.uint64(12 * PAIR_STRIDE) + t]
+        wiz = G[np.uint64(13 * PAIR_STRIDE) + t]
+        wjx = G[np.uint64(14 * PAIR_STRIDE) + t]
+        wjy = G[np.uint64(15 * PAIR_STRIDE) + t]
+        wjz = G[np.uint64(16 * PAIR_STRIDE) + t]
+        estar = G[np.uint64(23 * PAIR_STRIDE) + t]
+        mur = G[np.uint64(27 * PAIR_STRIDE) + t]
         rs = ri + rj
         d2 = dx * dx + dy * dy + dz * dz
         dist = math.sqrt(d2)
@@ -434,9 +435,9 @@ def _pair_block_math(n, G, O, dt, clip):
         aj = rj - 0.5 * delta
         cix, ciy, ciz = _cross(wix, wiy, wiz, ai * nx, ai * ny, ai * nz)
         cjx, cjy, cjz = _cross(wjx, wjy, wjz, -aj * nx, -aj * ny, -aj * nz)
-        vx = G[8 * PAIR_STRIDE + t] + cjx - G[5 * PAIR_STRIDE + t] - cix
-        vy = G[9 * PAIR_STRIDE + t] + cjy - G[6 * PAIR_STRIDE + t] - ciy
-        vz = G[10 * PAIR_STRIDE + t] + cjz - G[7 * PAIR_STRIDE + t] - ciz
+        vx = G[np.uint64(8 * PAIR_STRIDE) + t] + cjx - G[np.uint64(5 * PAIR_STRIDE) + t] - cix
+        vy = G[np.uint64(9 * PAIR_STRIDE) + t] + cjy - G[np.uint64(6 * PAIR_STRIDE) + t] - ciy
+        vz = G[np.uint64(10 * PAIR_STRIDE) + t] + cjz - G[np.uint64(7 * PAIR_STRIDE) + t] - ciz
         rstar = ri * rj / (ri + rj)
         fx, fy, fz, fn, hx, hy, hz = _hertz_mindlin_core(
             nx,
@@ -446,15 +447,15 @@ def _pair_block_math(n, G, O, dt, clip):
             vx,
             vy,
             vz,
-            G[17 * PAIR_STRIDE + t],
-            G[18 * PAIR_STRIDE + t],
-            G[19 * PAIR_STRIDE + t],
+            G[np.uint64(17 * PAIR_STRIDE) + t],
+            G[np.uint64(18 * PAIR_STRIDE) + t],
+            G[np.uint64(19 * PAIR_STRIDE) + t],
             estar,
-            G[24 * PAIR_STRIDE + t],
+            G[np.uint64(24 * PAIR_STRIDE) + t],
             rstar,
-            G[28 * PAIR_STRIDE + t],
-            G[25 * PAIR_STRIDE + t],
-            G[26 * PAIR_STRIDE + t],
+            G[np.uint64(28 * PAIR_STRIDE) + t],
+            G[np.uint64(25 * PAIR_STRIDE) + t],
+            G[np.uint64(26 * PAIR_STRIDE) + t],
             dt,
             clip,
         )
@@ -463,27 +464,27 @@ def _pair_block_math(n, G, O, dt, clip):
         roll = (mur > 0.0) & (fn > 0.0)
         rr = 0.5 * (ri + rj)
         kr = 2.25 * (2.0 * estar * math.sqrt(rstar * delta)) * (mur * rr) ** 2
-        m0x = G[20 * PAIR_STRIDE + t]
-        m0y = G[21 * PAIR_STRIDE + t]
-        m0z = G[22 * PAIR_STRIDE + t]
+        m0x = G[np.uint64(20 * PAIR_STRIDE) + t]
+        m0y = G[np.uint64(21 * PAIR_STRIDE) + t]
+        m0z = G[np.uint64(22 * PAIR_STRIDE) + t]
         mx, my, mz = _rolling_core(
             m0x, m0y, m0z, wix - wjx, wiy - wjy, wiz - wjz, nx, ny, nz, kr, mur * fn * rr, dt
         )
-        O[0 * PAIR_STRIDE + t] = fx
-        O[1 * PAIR_STRIDE + t] = fy
-        O[2 * PAIR_STRIDE + t] = fz
-        O[3 * PAIR_STRIDE + t] = tix + mx if roll else tix
-        O[4 * PAIR_STRIDE + t] = tiy + my if roll else tiy
-        O[5 * PAIR_STRIDE + t] = tiz + mz if roll else tiz
-        O[6 * PAIR_STRIDE + t] = tjx - mx if roll else tjx
-        O[7 * PAIR_STRIDE + t] = tjy - my if roll else tjy
-        O[8 * PAIR_STRIDE + t] = tjz - mz if roll else tjz
-        O[9 * PAIR_STRIDE + t] = hx
-        O[10 * PAIR_STRIDE + t] = hy
-        O[11 * PAIR_STRIDE + t] = hz
-        O[12 * PAIR_STRIDE + t] = mx if roll else m0x
-        O[13 * PAIR_STRIDE + t] = my if roll else m0y
-        O[14 * PAIR_STRIDE + t] = mz if roll else m0z
+        O[np.uint64(0 * PAIR_STRIDE) + t] = fx
+        O[np.uint64(1 * PAIR_STRIDE) + t] = fy
+        O[np.uint64(2 * PAIR_STRIDE) + t] = fz
+        O[np.uint64(3 * PAIR_STRIDE) + t] = tix + mx if roll else tix
+        O[np.uint64(4 * PAIR_STRIDE) + t] = tiy + my if roll else tiy
+        O[np.uint64(5 * PAIR_STRIDE) + t] = tiz + mz if roll else tiz
+        O[np.uint64(6 * PAIR_STRIDE) + t] = tjx - mx if roll else tjx
+        O[np.uint64(7 * PAIR_STRIDE) + t] = tjy - my if roll else tjy
+        O[np.uint64(8 * PAIR_STRIDE) + t] = tjz - mz if roll else tjz
+        O[np.uint64(9 * PAIR_STRIDE) + t] = hx
+        O[np.uint64(10 * PAIR_STRIDE) + t] = hy
+        O[np.uint64(11 * PAIR_STRIDE) + t] = hz
+        O[np.uint64(12 * PAIR_STRIDE) + t] = mx if roll else m0x
+        O[np.uint64(13 * PAIR_STRIDE) + t] = my if roll else m0y
+        O[np.uint64(14 * PAIR_STRIDE) + t] = mz if roll else m0z
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -493,16 +494,21 @@ def _pair_block_flush(n, idx, G, O, c_hist, c_out, dt, clip):
     histories (contact k = ``idx[t]``)."""
     m = (n + PAIR_LANES - 1) // PAIR_LANES * PAIR_LANES
     for row in range(_PAIR_IN):
-        first = G[row * PAIR_STRIDE]
+        base = np.uint64(row * PAIR_STRIDE)
+        first = G[base]
         for t in range(n, m):
-            G[row * PAIR_STRIDE + t] = first
+            G[base + np.uint64(t)] = first
     _pair_block_math(m, G, O, dt, clip)
-    for t in range(n):
+    # unsigned indices throughout: a signed one costs a wrap-around test per load and store
+    for t_ in range(n):
+        t = np.uint64(t_)
         k = np.uint64(idx[t])
-        for c in range(9):
-            c_out[k, c] = O[c * PAIR_STRIDE + t]
-        for c in range(HIST_COLUMNS):
-            c_hist[k, c] = O[(9 + c) * PAIR_STRIDE + t]
+        for c_ in range(9):
+            c = np.uint64(c_)
+            c_out[k, c] = O[c * np.uint64(PAIR_STRIDE) + t]
+        for c_ in range(HIST_COLUMNS):
+            c = np.uint64(c_)
+            c_hist[k, c] = O[(np.uint64(9) + c) * np.uint64(PAIR_STRIDE) + t]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -589,7 +595,8 @@ def _pairs_blocked(
                         c_hist[k, c] = 0.0
                 continue
             c_act[k] = 1
-            idx[n] = k_
+            u = np.uint64(n)
+            idx[u] = k_
             mi = np.uint64(mat[i])
             mj = np.uint64(mat[j])
             if fixed[i] and fixed[j]:
@@ -600,24 +607,27 @@ def _pairs_blocked(
                 mstar = mass[i]
             else:
                 mstar = mass[i] * mass[j] / (mass[i] + mass[j])
-            G[0 * PAIR_STRIDE + n] = dx
-            G[1 * PAIR_STRIDE + n] = dy
-            G[2 * PAIR_STRIDE + n] = dz
-            G[3 * PAIR_STRIDE + n] = ri
-            G[4 * PAIR_STRIDE + n] = r[j]
-            for c in range(3):
-                G[(5 + c) * PAIR_STRIDE + n] = v[i, c]
-                G[(8 + c) * PAIR_STRIDE + n] = v[j, c]
-                G[(11 + c) * PAIR_STRIDE + n] = w[i, c]
-                G[(14 + c) * PAIR_STRIDE + n] = w[j, c]
-            for c in range(HIST_COLUMNS):
-                G[(17 + c) * PAIR_STRIDE + n] = c_hist[k, c]
-            G[23 * PAIR_STRIDE + n] = p_estar[mi, mj]
-            G[24 * PAIR_STRIDE + n] = p_gstar[mi, mj]
-            G[25 * PAIR_STRIDE + n] = p_beta[mi, mj]
-            G[26 * PAIR_STRIDE + n] = p_mus[mi, mj]
-            G[27 * PAIR_STRIDE + n] = p_mur[mi, mj]
-            G[28 * PAIR_STRIDE + n] = mstar
+            G[np.uint64(0 * PAIR_STRIDE) + u] = dx
+            G[np.uint64(1 * PAIR_STRIDE) + u] = dy
+            G[np.uint64(2 * PAIR_STRIDE) + u] = dz
+            G[np.uint64(3 * PAIR_STRIDE) + u] = ri
+            G[np.uint64(4 * PAIR_STRIDE) + u] = r[j]
+            S = np.uint64(PAIR_STRIDE)
+            for c_ in range(3):
+                c = np.uint64(c_)
+                G[(np.uint64(5) + c) * S + u] = v[i, c]
+                G[(np.uint64(8) + c) * S + u] = v[j, c]
+                G[(np.uint64(11) + c) * S + u] = w[i, c]
+                G[(np.uint64(14) + c) * S + u] = w[j, c]
+            for c_ in range(HIST_COLUMNS):
+                c = np.uint64(c_)
+                G[(np.uint64(17) + c) * S + u] = c_hist[k, c]
+            G[np.uint64(23 * PAIR_STRIDE) + u] = p_estar[mi, mj]
+            G[np.uint64(24 * PAIR_STRIDE) + u] = p_gstar[mi, mj]
+            G[np.uint64(25 * PAIR_STRIDE) + u] = p_beta[mi, mj]
+            G[np.uint64(26 * PAIR_STRIDE) + u] = p_mus[mi, mj]
+            G[np.uint64(27 * PAIR_STRIDE) + u] = p_mur[mi, mj]
+            G[np.uint64(28 * PAIR_STRIDE) + u] = mstar
             n += 1
             if n == PAIR_BLOCK:
                 _pair_block_flush(n, idx, G, O, c_hist, c_out, dt, clip_normal)

@@ -35,11 +35,13 @@ def kick_drift(x, v, w, f, tq, mass, inertia, fixed, local_damping, dt):
     """First half of velocity Verlet: v += F/m dt/2, ω += T/I dt/2, x += v dt (fixed particles
     keep their prescribed velocity)."""
     h = 0.5 * dt
-    for p in prange(x.shape[0]):
+    for p_ in prange(x.shape[0]):
+        p = np.uint64(p_)  # unsigned indices: no negative-index wrap-around code per access
         if not fixed[p]:
             im = h / mass[p]
             ii = h / inertia[p]
-            for c in range(3):
+            for c_ in range(3):
+                c = np.uint64(c_)
                 fc = f[p, c]
                 tc = tq[p, c]
                 if local_damping > 0.0:
@@ -268,7 +270,7 @@ def _gather_kick_range(
                 ty += c_out[k, 4]
                 tz += c_out[k, 5]
         for q in range(ct_ptr[p], ct_ptr[p + one]):  # p is j: force +F
-            k = np.uint64(ct_k[q])
+            k = np.uint64(ct_k[np.uint64(q)])
             if c_act[k]:
                 fx += c_out[k, 0]
                 fy += c_out[k, 1]
@@ -278,7 +280,7 @@ def _gather_kick_range(
                 tz += c_out[k, 8]
         two = np.uint64(2)
         for q in range(pb_ptr[two * p], pb_ptr[two * p + one]):  # p is j of bond b: +F
-            b = np.uint64(pb_ent[q] >> 1)
+            b = np.uint64(pb_ent[np.uint64(q)] >> 1)
             if b_intact[b]:
                 fx += b_out[b, 0]
                 fy += b_out[b, 1]
@@ -287,7 +289,7 @@ def _gather_kick_range(
                 ty += b_out[b, 7]
                 tz += b_out[b, 8]
         for q in range(pb_ptr[two * p + one], pb_ptr[two * p + two]):  # p is i: -F
-            b = np.uint64(pb_ent[q] >> 1)
+            b = np.uint64(pb_ent[np.uint64(q)] >> 1)
             if b_intact[b]:
                 fx -= b_out[b, 0]
                 fy -= b_out[b, 1]
@@ -312,7 +314,8 @@ def _gather_kick_range(
         im = h / mass[p]
         if not fixed[p]:
             ii = h / inertia[p]
-            for c in range(3):
+            for c_ in range(3):
+                c = np.uint64(c_)
                 fc = f[p, c]
                 tc = tq[p, c]
                 if local_damping > 0.0:
@@ -339,7 +342,8 @@ def _gather_kick_range(
         else:
             # predicted position after the next drift (exact: F is known)
             d2 = 0.0
-            for c in range(3):
+            for c_ in range(3):
+                c = np.uint64(c_)
                 vn = v[p, c]
                 if not fixed[p]:
                     vn += f[p, c] * im  # the next kick (without local damping)
