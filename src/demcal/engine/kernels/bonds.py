@@ -334,14 +334,16 @@ def _bonds_range(
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _bond_block_math(
-    n, G, S, s0, O, kn, ksdt, ktdt, kbdt, inv_a, c_bend, c_twist, sigma_c, tau_c, hdt
+    n, G, S, s0, O, kn, ksdt, ktdt, kbdt, inv_a, c_bend, c_twist, sigma_c, tau_c, hdt, damped
 ):
     """The arithmetic of ``_bonds_range`` for ``n`` bonds: their particle data gathered into
     the block ``G`` (row k of bond t at ``G[k * BLOCK_STRIDE + t]``, rows as written by
     ``_bonds_blocked``), their state at ``S[row, s0 + t]`` (rows ``B_LEN0`` ... of the bond state,
     read in place, or a gathered copy of it); results into ``O`` (rows 0-7: F_n, F_t, M_n, M_t
     before damping; 8-16: the ``b_out`` record; 17: 1.0 where the fast path holds). Branch-free,
-    three arrays only, so LLVM vectorises it (SIMD over bonds).
+    three arrays only, so LLVM vectorises it (SIMD over bonds). ``damped`` (ζ > 0): the bond
+    damping of rows 13-16 of ``G`` is applied; without it those rows are not read (the test is
+    loop-invariant, so the loop is compiled with and without it; -3 % on the reference bulb).
 
     Fast path: spin angle |θ| < 1e-2 (cos/sin by their Taylor series), tilt ratios p²/|v|² <
     1e-4 (length factor by its Taylor series) and no breakage; the same series and thresholds
@@ -437,18 +439,19 @@ def _bond_block_math(
         O[np.uint64(6 * BLOCK_STRIDE) + t] = mty
         O[np.uint64(7 * BLOCK_STRIDE) + t] = mtz
         O[np.uint64(17 * BLOCK_STRIDE) + t] = 1.0 if ok else 0.0
-        cn = G[np.uint64(13 * BLOCK_STRIDE) + t]
-        cs = G[np.uint64(14 * BLOCK_STRIDE) + t]
-        ct = G[np.uint64(15 * BLOCK_STRIDE) + t]
-        cb = G[np.uint64(16 * BLOCK_STRIDE) + t]
-        fn -= cn * vn
-        ftx -= cs * vtx
-        fty -= cs * vty
-        ftz -= cs * vtz
-        mn -= ct * wn
-        mtx -= cb * wtx
-        mty -= cb * wty
-        mtz -= cb * wtz
+        if damped:  # loop-invariant: LLVM compiles the loop twice, once without this
+            cn = G[np.uint64(13 * BLOCK_STRIDE) + t]
+            cs = G[np.uint64(14 * BLOCK_STRIDE) + t]
+            ct = G[np.uint64(15 * BLOCK_STRIDE) + t]
+            cb = G[np.uint64(16 * BLOCK_STRIDE) + t]
+            fn -= cn * vn
+            ftx -= cs * vtx
+            fty -= cs * vty
+            ftz -= cs * vtz
+            mn -= ct * wn
+            mtx -= cb * wtx
+            mty -= cb * wty
+            mtz -= cb * wtz
         fx = fn * nx + ftx
         fy = fn * ny + fty
         fz = fn * nz + ftz
@@ -587,6 +590,7 @@ def _bonds_blocked(
             sigma_c,
             tau_c,
             0.5 * dt,
+            zeta > 0.0,
         )
         n_ok = 0.0
         for t in range(n):

@@ -20,6 +20,7 @@ SIGNATURES: dict[str, list[tuple[str, ...]]] = {
             "float64",
             "float64",
             "float64",
+            "bool",
         ),
     ],
     "demcal.engine.kernels.bonds:_bonds_blocked": [

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from demcal.engine.kernels._math import FASTMATH, _cross
@@ -288,8 +289,10 @@ def _walls_range(
 ):
     """Items lo..hi-1 of ``wall_forces`` (serial; called per chunk by forces_fused)."""
     n_mesh = mesh_disp.shape[0]
-    for row in range(lo, hi):
-        p = w_rows[row]
+    for row_ in range(lo, hi):
+        # unsigned indices: no negative-index wrap-around code on every load
+        row = np.uint64(row_)
+        p = np.uint64(w_rows[row])
         px = x[p, 0]
         py = x[p, 1]
         pz = x[p, 2]
@@ -305,10 +308,11 @@ def _walls_range(
                 w_fm[row, m, c] = 0.0
                 w_tm[row, m, c] = 0.0
         k0 = w_ptr[row]
-        k1 = w_ptr[row + 1]
+        k1 = w_ptr[row + np.uint64(1)]
         # pass 1: which candidates touch, which are kept; free the history of the others
         n_kept = 0
-        for k in range(k0, k1):
+        for k_ in range(k0, k1):
+            k = np.uint64(k_)
             t = w_tri[k]
             qx, qy, qz, feat = _tri_closest_fm(t, px, py, pz, tri_v, tri_mesh, mesh_pose)
             ex = qx - px
@@ -358,11 +362,12 @@ def _walls_range(
                 for c in range(w_hist.shape[1]):
                     w_hist[k, c] = 0.0
         # pass 2: forces
-        for k in range(k0, k1):
+        for k_ in range(k0, k1):
+            k = np.uint64(k_)
             if w_act[k] != 1:
                 continue
             t = w_tri[k]
-            m = tri_mesh[t]
+            m = np.uint64(tri_mesh[t])
             if not _has_history(w_hist, k):
                 # a new contact: take over the history of a released neighbour on this mesh
                 for k2 in range(k0, k1):
@@ -391,8 +396,8 @@ def _walls_range(
             vx = mesh_vel[m, 0] + ox - v[p, 0] - cix
             vy = mesh_vel[m, 1] + oy - v[p, 1] - ciy
             vz = mesh_vel[m, 2] + oz - v[p, 2] - ciz
-            mi = mat[p]
-            mw = mesh_mat[m]
+            mi = np.uint64(mat[p])
+            mw = np.uint64(mesh_mat[m])
             fx, fy, fz, fn = hertz_mindlin(
                 nx,
                 ny,
