@@ -337,18 +337,27 @@ def reform_bonds(sim: Any, spec: Any, bonds: Any) -> None:
 _ENGINE_FP: str | None = None
 
 
+def engine_source_files() -> list[Path]:
+    """The files whose content decides the engine's numbers: every ``.py`` under
+    ``demcal/engine/`` (its ``kernels/`` package included) and ``demcal/materials.py``."""
+    import demcal.engine
+    import demcal.materials
+
+    root = Path(demcal.engine.__file__).parent
+    return [*sorted(root.rglob("*.py")), Path(demcal.materials.__file__)]
+
+
 def engine_fingerprint() -> str:
-    """sha256 of the engine's source (``demcal/engine/*.py``, ``demcal/materials.py``), so a
-    cached settled state is never reused by a changed engine."""
+    """sha256 of the engine's source (:func:`engine_source_files`, each with its path below
+    ``demcal/``), so a cached settled state is never reused by a changed engine."""
     global _ENGINE_FP
     if _ENGINE_FP is None:
-        import demcal.engine
-        import demcal.materials
+        import demcal
 
+        base = Path(demcal.__file__).parent
         h = hashlib.sha256()
-        files = sorted(Path(demcal.engine.__file__).parent.glob("*.py"))
-        for f in [*files, Path(demcal.materials.__file__)]:
-            h.update(f.name.encode() + f.read_bytes())
+        for f in engine_source_files():
+            h.update(f.relative_to(base).as_posix().encode() + f.read_bytes())
         _ENGINE_FP = h.hexdigest()[:16]
     return _ENGINE_FP
 
