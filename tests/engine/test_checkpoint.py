@@ -81,20 +81,3 @@ def test_recorder_csv_npz(tmp_path):
     assert np.array_equal(back["floor_fz_N"], d["floor_fz_N"])
     z = np.load(tmp_path / "r.npz")
     assert np.array_equal(z["kinetic_energy_J"], d["kinetic_energy_J"])
-
-
-def test_broken_bonds_keep_zero_records(tmp_path):
-    """The force gather sums every bond's record without testing ``b_intact``, so a broken
-    bond's record must be zero: the bond kernel zeroes it when the bond breaks, and a restore
-    zeroes the stale record an older checkpoint kept for it."""
-    a = scene()
-    a.run(steps=3000)
-    broken = ~a.bonds.intact
-    assert broken.any() and not broken.all()  # the impact broke some bonds, not all
-    assert np.all(a._b_out[broken] == 0.0)
-    assert np.any(a._b_out[~broken] != 0.0)
-    a._b_out[broken] = 1.0  # as a checkpoint written before this rule may hold it
-    a.checkpoint(tmp_path / "old.npz")
-    floor = TriangleMesh.rectangle((0, 0, 0), (0, 0, 1), (0.05, 0.05), "steel", name="floor")
-    b = Simulation.restore(tmp_path / "old.npz", TABLE, walls=[floor])
-    assert np.all(b._b_out[~b.bonds.intact] == 0.0)

@@ -216,7 +216,6 @@ def load_checkpoint(
     sim._alloc_bonds(len(sim._b_i))
     for name in ("b_intact", "b_break_t", "b_break_x", "b_out"):
         getattr(sim, "_" + name)[...] = z[name]
-    sim._b_out[~sim._b_intact] = 0.0  # older checkpoints keep a broken bond's last record
     for name, view in _bond_state_arrays(sim._b_state).items():
         if name in z:  # older checkpoints have no b_lmax: no separation limit (inf)
             view[...] = z[name]

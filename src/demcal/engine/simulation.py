@@ -348,9 +348,6 @@ class Simulation:
     def _index_bonds(self) -> None:
         n = self.state.n
         m = len(self._b_i)
-        # the force gather sums every listed bond's record unchecked: a broken (or removed)
-        # bond's record must be zero (the bond kernel zeroes it when the bond breaks)
-        self._b_out[~self._b_intact] = 0.0
         ends = np.concatenate([self._b_i, self._b_j])
         ent = np.concatenate([np.arange(m, dtype=_I64) * 2, np.arange(m, dtype=_I64) * 2 + 1])
         live = ends >= 0  # −1: that end's sphere was removed (left the domain)
@@ -679,6 +676,7 @@ class Simulation:
             self._ct_k,
             self._pb_ptr,
             self._pb_ent,
+            self._b_intact,
             self._b_out,
             self._w_rowof,
             self._w_fp,

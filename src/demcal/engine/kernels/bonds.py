@@ -13,8 +13,7 @@ breakage, optional bond damping.
   :func:`_block_start` (multiples of ``BOND_BLOCK``, so results do not depend on the threads).
 
 ``b_out[b]`` = (force on j, torque on i, torque on j), gathered per particle by
-``integration``; zero for a broken bond (set when it breaks, and by ``Simulation`` for bonds
-broken or removed outside the kernels), so the gather needs no test of ``b_intact``.
+``integration``.
 """
 
 from __future__ import annotations
@@ -293,8 +292,6 @@ def _bonds_range(
             b_break_x[b, 0] = x[i, 0] + ai * nx
             b_break_x[b, 1] = x[i, 1] + ai * ny
             b_break_x[b, 2] = x[i, 2] + ai * nz
-            for k in range(9):  # a broken bond's record is zero: the gather sums it unchecked
-                b_out[b, k] = 0.0
             continue
         if zeta > 0.0:
             if fixed[i]:

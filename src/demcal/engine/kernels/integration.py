@@ -141,6 +141,7 @@ def gather(
     ct_k,
     pb_ptr,
     pb_ent,
+    b_intact,
     b_out,
     w_rowof,
     w_fp,
@@ -177,20 +178,22 @@ def gather(
                 tz += c_out[k, 8]
         for q in range(pb_ptr[2 * p], pb_ptr[2 * p + 1]):  # p is j of bond b: +F
             b = pb_ent[q] >> 1
-            fx += b_out[b, 0]
-            fy += b_out[b, 1]
-            fz += b_out[b, 2]
-            tx += b_out[b, 6]
-            ty += b_out[b, 7]
-            tz += b_out[b, 8]
+            if b_intact[b]:
+                fx += b_out[b, 0]
+                fy += b_out[b, 1]
+                fz += b_out[b, 2]
+                tx += b_out[b, 6]
+                ty += b_out[b, 7]
+                tz += b_out[b, 8]
         for q in range(pb_ptr[2 * p + 1], pb_ptr[2 * p + 2]):  # p is i of bond b: -F
             b = pb_ent[q] >> 1
-            fx -= b_out[b, 0]
-            fy -= b_out[b, 1]
-            fz -= b_out[b, 2]
-            tx += b_out[b, 3]
-            ty += b_out[b, 4]
-            tz += b_out[b, 5]
+            if b_intact[b]:
+                fx -= b_out[b, 0]
+                fy -= b_out[b, 1]
+                fz -= b_out[b, 2]
+                tx += b_out[b, 3]
+                ty += b_out[b, 4]
+                tz += b_out[b, 5]
         row = w_rowof[p]
         if row >= 0:
             fx += w_fp[row, 0]
@@ -224,6 +227,7 @@ def _gather_kick_range(
     ct_k,
     pb_ptr,
     pb_ent,
+    b_intact,
     b_out,
     w_rowof,
     w_fp,
@@ -277,20 +281,22 @@ def _gather_kick_range(
         two = np.uint64(2)
         for q in range(pb_ptr[two * p], pb_ptr[two * p + one]):  # p is j of bond b: +F
             b = np.uint64(pb_ent[np.uint64(q)] >> 1)
-            fx += b_out[b, 0]
-            fy += b_out[b, 1]
-            fz += b_out[b, 2]
-            tx += b_out[b, 6]
-            ty += b_out[b, 7]
-            tz += b_out[b, 8]
+            if b_intact[b]:
+                fx += b_out[b, 0]
+                fy += b_out[b, 1]
+                fz += b_out[b, 2]
+                tx += b_out[b, 6]
+                ty += b_out[b, 7]
+                tz += b_out[b, 8]
         for q in range(pb_ptr[two * p + one], pb_ptr[two * p + two]):  # p is i: -F
             b = np.uint64(pb_ent[np.uint64(q)] >> 1)
-            fx -= b_out[b, 0]
-            fy -= b_out[b, 1]
-            fz -= b_out[b, 2]
-            tx += b_out[b, 3]
-            ty += b_out[b, 4]
-            tz += b_out[b, 5]
+            if b_intact[b]:
+                fx -= b_out[b, 0]
+                fy -= b_out[b, 1]
+                fz -= b_out[b, 2]
+                tx += b_out[b, 3]
+                ty += b_out[b, 4]
+                tz += b_out[b, 5]
         row = w_rowof[p]
         if row >= 0:
             fx += w_fp[row, 0]
@@ -369,6 +375,7 @@ def gather_kick(
     ct_k,
     pb_ptr,
     pb_ent,
+    b_intact,
     b_out,
     w_rowof,
     w_fp,
@@ -409,6 +416,7 @@ def gather_kick(
             ct_k,
             pb_ptr,
             pb_ent,
+            b_intact,
             b_out,
             w_rowof,
             w_fp,

@@ -398,6 +398,7 @@ def advance(
             ct_k,
             pb_ptr,
             pb_ent,
+            b_intact,
             b_out,
             w_rowof,
             w_fp,
