@@ -17,7 +17,7 @@ def _brute(x: np.ndarray, reach: np.ndarray, extra: float) -> tuple[np.ndarray, 
     return np.nonzero((d2 < rr * rr) & upper)
 
 
-@pytest.mark.parametrize("spread_m", [0.0, 0.05, 3.0, -40.0])
+@pytest.mark.parametrize("spread_m", [0.0, 0.05, 3.0, -40.0, 1.0e5])
 def test_find_pairs_matches_brute_force_for_any_spread(spread_m: float) -> None:
     rng = np.random.default_rng(7)
     g = np.arange(0.0, 12e-3, 1.6e-3)
@@ -33,6 +33,17 @@ def test_find_pairs_matches_brute_force_for_any_spread(spread_m: float) -> None:
     rows = np.repeat(np.arange(len(x)), np.diff(ptr))
     assert np.array_equal(rows, i_ref)
     assert np.array_equal(cj, j_ref)  # rows sorted by j, as the history hand-over needs
+
+
+def test_find_pairs_matches_brute_force_in_a_dense_random_packing() -> None:
+    # many spheres per cell, every cell occupied: each cell pair of the half stencil counts
+    rng = np.random.default_rng(11)
+    x = rng.uniform(0.0, 6e-3, (900, 3))
+    reach = rng.uniform(0.1e-3, 0.6e-3, len(x))
+    ptr, cj = find_pairs(x, reach, 0.1e-3)
+    i_ref, j_ref = _brute(x, reach, 0.1e-3)
+    assert np.array_equal(np.repeat(np.arange(len(x)), np.diff(ptr)), i_ref)
+    assert np.array_equal(cj, j_ref)
 
 
 def test_find_pairs_of_one_or_no_sphere() -> None:

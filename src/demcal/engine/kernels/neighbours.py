@@ -11,6 +11,13 @@ from numba import njit, prange
 
 from demcal.engine.kernels.walls import _tri_closest
 
+#: the 13 neighbour cells after a cell, (dx, dy, dz) lexicographically > (0, 0, 0)
+_HALF = np.array(
+    [(1, dy, dz) for dy in (-1, 0, 1) for dz in (-1, 0, 1)]
+    + [(0, 1, -1), (0, 1, 0), (0, 1, 1), (0, 0, 1)],
+    dtype=np.int64,
+)
+
 
 @njit(cache=True)
 def _cell_hash(ix, iy, iz, mask):
@@ -20,13 +27,25 @@ def _cell_hash(ix, iy, iz, mask):
 
 
 @njit(cache=True)
-def _hashed_cells(x, h):
-    """Cells of edge ``h`` (m) keyed by a spatial hash: integer cell coordinates of every
-    sphere, and the spheres sorted by bucket (counting sort; ``start``/``order`` CSR).
+def _cell_before(cell, p, q):
+    """True if the cell of sphere p comes before that of sphere q (lexicographic)."""
+    for c in range(3):
+        if cell[p, c] != cell[q, c]:
+            return cell[p, c] < cell[q, c]
+    return False
 
-    The table has the next power of two ≥ 2 n buckets whatever the system's extent, so a
-    fragment flown far from the specimen costs nothing (a dense grid over the bounding box
-    would need either ~extent³ cells or cells so large that the search turns quadratic)."""
+
+@njit(cache=True)
+def _sorted_cells(x, h):
+    """The spheres sorted by cell of edge ``h`` (m), cell (ix, iy, iz) = ⌊(x − x_min)/h⌋
+    and the occupied cells in a hash table.
+
+    Returns ``order`` (sphere of each sorted place), ``cell_xyz`` and ``cell_start`` (the
+    occupied cells, each a run ``order[cell_start[c]:cell_start[c + 1]]``), ``bucket_cell``
+    (CSR: the cells of hash bucket b are ``bucket_cell[b]..bucket_cell[b + 1]``) and the bucket
+    mask. The table has the next power of two ≥ 2 n buckets whatever the system's extent, so a
+    fragment flown far from the specimen costs nothing (a dense grid over the bounding box would
+    need either ~extent³ cells or cells so large that the search turns quadratic)."""
     n = x.shape[0]
     lo = np.empty(3)
     for c in range(3):
@@ -55,17 +74,49 @@ def _hashed_cells(x, h):
     for p in range(n):
         order[fill[bucket[p]]] = p
         fill[bucket[p]] += 1
-    return cell, start, order, mask
+    # within a bucket (a few spheres), sort by cell: each cell's spheres become one run
+    for b in range(nb):
+        for a in range(start[b] + 1, start[b + 1]):
+            p = order[a]
+            q = a - 1
+            while q >= start[b] and _cell_before(cell, p, order[q]):
+                order[q + 1] = order[q]
+                q -= 1
+            order[q + 1] = p
+    cell_xyz = np.empty((n, 3), dtype=np.int64)
+    cell_start = np.empty(n + 1, dtype=np.int64)
+    bucket_cell = np.zeros(nb + 1, dtype=np.int64)
+    nc = 0
+    for a in range(n):
+        p = order[a]
+        q = order[a - 1] if a > 0 else p
+        if (
+            a == 0
+            or cell[p, 0] != cell[q, 0]
+            or cell[p, 1] != cell[q, 1]
+            or cell[p, 2] != cell[q, 2]
+        ):
+            for c in range(3):
+                cell_xyz[nc, c] = cell[p, c]
+            cell_start[nc] = a
+            bucket_cell[bucket[p] + 1] += 1
+            nc += 1
+    cell_start[nc] = n
+    for b in range(nb):
+        bucket_cell[b + 1] += bucket_cell[b]
+    return order, cell_xyz[:nc], cell_start[: nc + 1], bucket_cell, mask
 
 
 @njit(cache=True)
 def find_pairs(x, reach, extra):
     """Half neighbour list (CSR, j > i, j ascending within a row) of every pair with
-    |x_j − x_i| < reach_i + reach_j + extra, by hashed cell lists of edge 2 max(reach) + extra.
+    |x_j − x_i| < reach_i + reach_j + extra, by cell lists of edge 2 max(reach) + extra.
 
-    Each of the 27 cells around a sphere's cell is looked up by its hash; a sphere in the
-    bucket counts only if its own cell is that cell (two cells sharing a bucket are then
-    neither missed nor found twice). Cost O(n), independent of how far the spheres spread."""
+    The spheres are sorted by cell (:func:`_sorted_cells`); each occupied cell is paired with
+    itself and with the 13 neighbour cells after it (a half stencil: each pair of cells once,
+    found through the hash table, so no per-sphere test of whom a bucket holds), and every
+    sphere pair of a cell pair is tested, the pair kept branch-free. Cost O(n), independent of
+    how far the spheres spread."""
     n = x.shape[0]
     ptr = np.zeros(n + 1, dtype=np.int64)
     if n == 0:
@@ -77,44 +128,77 @@ def find_pairs(x, reach, extra):
     h = 2.0 * rmax + extra
     if not h > 0.0:
         h = 1.0
-    cell, start, order, mask = _hashed_cells(x, h)
-    count = np.zeros(n + 1, dtype=np.int64)
-    cap = 16 * n + 16
-    tmp_j = np.empty(cap, dtype=np.int64)
+    order, cell_xyz, cell_start, bucket_cell, mask = _sorted_cells(x, h)
+    nc = cell_xyz.shape[0]
+    # pass 1: each cell's neighbours after it (half stencil) and the number of tests
+    nbr = np.full((nc, 13), -1, dtype=np.int64)
+    tests = np.empty(nc, dtype=np.int64)
+    for c in range(nc):
+        na = cell_start[c + 1] - cell_start[c]
+        tests[c] = na * (na - 1) // 2
+        for o in range(13):
+            jx = cell_xyz[c, 0] + _HALF[o, 0]
+            jy = cell_xyz[c, 1] + _HALF[o, 1]
+            jz = cell_xyz[c, 2] + _HALF[o, 2]
+            b = _cell_hash(jx, jy, jz, mask)
+            for e in range(bucket_cell[b], bucket_cell[b + 1]):
+                if cell_xyz[e, 0] == jx and cell_xyz[e, 1] == jy and cell_xyz[e, 2] == jz:
+                    nbr[c, o] = e
+                    tests[c] += na * (cell_start[e + 1] - cell_start[e])
+    # pass 2: every test, its pair kept (branch-free) when the spheres are in reach
+    xs = np.empty((n, 3))
+    rs = np.empty(n)
+    for a in range(n):
+        p = order[a]
+        xs[a, 0] = x[p, 0]
+        xs[a, 1] = x[p, 1]
+        xs[a, 2] = x[p, 2]
+        rs[a] = reach[p]
+    cap = 8 * n + 16  # the store of every test: grown (x2) before a cell that would overflow it
     tmp_i = np.empty(cap, dtype=np.int64)
+    tmp_j = np.empty(cap, dtype=np.int64)
     m = 0
-    for i in range(n):
-        ix = cell[i, 0]
-        iy = cell[i, 1]
-        iz = cell[i, 2]
-        for ax in range(ix - 1, ix + 2):
-            for ay in range(iy - 1, iy + 2):
-                for az in range(iz - 1, iz + 2):
-                    b = _cell_hash(ax, ay, az, mask)
-                    for q in range(start[b], start[b + 1]):
-                        j = order[q]
-                        if j <= i:
-                            continue
-                        if cell[j, 0] != ax or cell[j, 1] != ay or cell[j, 2] != az:
-                            continue
-                        dx = x[j, 0] - x[i, 0]
-                        dy = x[j, 1] - x[i, 1]
-                        dz = x[j, 2] - x[i, 2]
-                        rr = reach[i] + reach[j] + extra
-                        if dx * dx + dy * dy + dz * dz < rr * rr:
-                            if m == cap:
-                                cap *= 2
-                                nj = np.empty(cap, dtype=np.int64)
-                                ni = np.empty(cap, dtype=np.int64)
-                                for q in range(m):  # (a loop: a slice copy compiles
-                                    nj[q] = tmp_j[q]  # Numba's shape-error machinery, ~5 s)
-                                    ni[q] = tmp_i[q]
-                                tmp_j = nj
-                                tmp_i = ni
-                            tmp_j[m] = j
-                            tmp_i[m] = i
-                            m += 1
-                            count[i + 1] += 1
+    for c in range(nc):
+        if m + tests[c] > cap:
+            while m + tests[c] > cap:
+                cap *= 2
+            ni = np.empty(cap, dtype=np.int64)
+            nj = np.empty(cap, dtype=np.int64)
+            for q in range(m):  # (a loop: a slice copy compiles
+                ni[q] = tmp_i[q]  # Numba's shape-error machinery, ~5 s)
+                nj[q] = tmp_j[q]
+            tmp_i = ni
+            tmp_j = nj
+        a0 = cell_start[c]
+        a1 = cell_start[c + 1]
+        for o in range(14):
+            if o == 0:
+                c2 = c
+            else:
+                c2 = nbr[c, o - 1]
+                if c2 < 0:
+                    continue
+            s0 = cell_start[c2]
+            s1 = cell_start[c2 + 1]
+            for a in range(a0, a1):
+                xi = xs[a, 0]
+                yi = xs[a, 1]
+                zi = xs[a, 2]
+                ri = rs[a]
+                i = order[a]
+                t0 = a + 1 if o == 0 else s0
+                for t in range(t0, s1):
+                    dx_ = xs[t, 0] - xi
+                    dy_ = xs[t, 1] - yi
+                    dz_ = xs[t, 2] - zi
+                    rr = ri + rs[t] + extra
+                    j = order[t]
+                    tmp_i[m] = min(i, j)
+                    tmp_j[m] = max(i, j)
+                    m += 1 if dx_ * dx_ + dy_ * dy_ + dz_ * dz_ < rr * rr else 0
+    count = np.zeros(n + 1, dtype=np.int64)
+    for q in range(m):
+        count[tmp_i[q] + 1] += 1
     for i in range(n):
         ptr[i + 1] = ptr[i] + count[i + 1]
     cj = np.empty(m, dtype=np.int64)
@@ -123,7 +207,7 @@ def find_pairs(x, reach, extra):
         i = tmp_i[q]
         cj[fill[i]] = tmp_j[q]
         fill[i] += 1
-    for i in range(n):  # sort each row by j (rows are short: insertion sort)
+    for i in range(n):
         for a in range(ptr[i] + 1, ptr[i + 1]):
             key = cj[a]
             b = a - 1

@@ -278,6 +278,13 @@ SIGNATURES: dict[str, list[tuple[str, ...]]] = {
             "float64",
         ),
     ],
+    "demcal.engine.kernels.neighbours:_cell_before": [
+        (
+            "array(int64, 2, C)",
+            "int64",
+            "int64",
+        ),
+    ],
     "demcal.engine.kernels.neighbours:_cell_hash": [
         (
             "int64",
@@ -286,7 +293,7 @@ SIGNATURES: dict[str, list[tuple[str, ...]]] = {
             "int64",
         ),
     ],
-    "demcal.engine.kernels.neighbours:_hashed_cells": [
+    "demcal.engine.kernels.neighbours:_sorted_cells": [
         (
             "array(float64, 2, C)",
             "float64",
