@@ -82,3 +82,40 @@ def test_the_automatic_skin_grows_under_fast_spheres_and_changes_no_number():
     for a in ("positions", "velocities", "angular_velocities"):
         assert np.array_equal(getattr(auto.state, a), getattr(fixed.state, a))
     assert np.any(auto.state.velocities[:12] != 0.0)  # it did hit the row
+
+
+def test_wall_candidates_match_brute_force_with_a_turned_and_moved_mesh() -> None:
+    """Every sphere's candidate triangles are exactly those nearer than R + extra (closest
+    point on the triangle placed by its mesh's pose), in ascending triangle order."""
+    from demcal.engine.kernels.neighbours import wall_candidates
+    from demcal.engine.kernels.walls import closest_point_triangle
+    from demcal.engine.walls import TriangleMesh, triangle_tables
+
+    g = np.linspace(-5e-3, 5e-3, 6)
+    vx, vy = np.meshgrid(g, g)
+    verts = np.c_[vx.ravel(), vy.ravel(), 1e-3 * np.sin(300 * vx.ravel())]  # a wavy sheet
+    tris = [(a, a + 1, a + 7) for a in range(30) if a % 6 < 5] + [
+        (a, a + 7, a + 6) for a in range(30) if a % 6 < 5
+    ]
+    tab = triangle_tables([TriangleMesh(verts, np.array(tris), material="steel", name="s")])
+    c, s = np.cos(0.4), np.sin(0.4)
+    rot = np.array([[c, -s, 0.0], [s * 0.8, c * 0.8, 0.6], [-s * 0.6, -c * 0.6, 0.8]])
+    pose = np.r_[rot.ravel(), [1e-3, -2e-3, 0.5e-3]][None, :]
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-7e-3, 7e-3, (400, 3))
+    r = rng.uniform(0.3e-3, 1.0e-3, 400)
+    extra = 0.2e-3
+    count, ptr, tri = wall_candidates(
+        x, r, extra, tab["tri_v"], tab["tri_mesh"], pose, tab["tri_lo"], tab["tri_hi"]
+    )
+    world = tab["tri_v"] @ rot.T + pose[0, 9:]
+    expect = []
+    for p in range(len(x)):
+        for t in range(len(world)):
+            a, b, cc = world[t]
+            q = np.array(closest_point_triangle(*x[p], *a, *b, *cc)[:3])
+            if np.sum((q - x[p]) ** 2) < (r[p] + extra) ** 2:
+                expect.append((p, t))
+    got = [(p, int(t)) for p in range(len(x)) for t in tri[ptr[p] : ptr[p + 1]]]
+    assert got == expect and len(expect) > 50
+    assert np.array_equal(count, np.diff(ptr))

@@ -7,7 +7,7 @@ Called from Python at list rebuilds (``Simulation._rebuild_lists``), never insid
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from demcal.engine.kernels.walls import _tri_closest
 
@@ -257,67 +257,52 @@ def transpose_pairs(ptr, cj, n):
 
 
 @njit(cache=True)
-def _tri_closest_call(t, px, py, pz, tri_v, tri_mesh, mesh_pose):
-    """``_tri_closest`` as a real call (for use inside a prange loop)."""
-    return _tri_closest(t, px, py, pz, tri_v, tri_mesh, mesh_pose)
-
-
-@njit(cache=True, parallel=True)
 def wall_candidates(x, r, extra, tri_v, tri_mesh, mesh_pose, tri_lo, tri_hi):
     """For each particle the triangles nearer than R + extra (CSR over particles, ascending
     triangle id). Triangle AABBs (``tri_lo``/``tri_hi``, in the mesh's own frame) reject first:
-    the sphere centre is taken into that frame, x0 = Rᵀ (x − T)."""
+    the sphere centre is taken into that frame, x0 = Rᵀ (x − T).
+
+    One serial pass that appends (sphere, triangle) in that order, so the list is CSR as it
+    grows. (It was a parallel count pass and a parallel fill pass: the same lists, 0.2 ms
+    instead of 0.35 ms on the half bulb's 28 blade and base triangles, but 3.9 s of a cold
+    start's compilation instead of 1: docs/engine.md, "The pair search by cell pairs".)"""
     n = x.shape[0]
     nt = tri_v.shape[0]
     count = np.zeros(n, dtype=np.int64)
-    for p in prange(n):
-        c = 0
-        for t in range(nt):
-            m = tri_mesh[t]
-            reach = r[p] + extra
-            inside = True
-            ux = x[p, 0] - mesh_pose[m, 9]
-            uy = x[p, 1] - mesh_pose[m, 10]
-            uz = x[p, 2] - mesh_pose[m, 11]
-            for a in range(3):
-                xa = mesh_pose[m, a] * ux + mesh_pose[m, 3 + a] * uy + mesh_pose[m, 6 + a] * uz
-                if xa < tri_lo[t, a] - reach or xa > tri_hi[t, a] + reach:
-                    inside = False
-            if not inside:
-                continue
-            qx, qy, qz, feat = _tri_closest_call(
-                t, x[p, 0], x[p, 1], x[p, 2], tri_v, tri_mesh, mesh_pose
-            )
-            d2 = (qx - x[p, 0]) ** 2 + (qy - x[p, 1]) ** 2 + (qz - x[p, 2]) ** 2
-            if d2 < reach * reach:
-                c += 1
-        count[p] = c
     ptr = np.zeros(n + 1, dtype=np.int64)
+    cap = n + 16
+    tri = np.empty(cap, dtype=np.int64)
+    m = 0
     for p in range(n):
-        ptr[p + 1] = ptr[p] + count[p]
-    tri = np.empty(ptr[n], dtype=np.int64)
-    for p in prange(n):
-        c = ptr[p]
-        if count[p] == 0:
-            continue
+        reach = r[p] + extra
         for t in range(nt):
-            m = tri_mesh[t]
-            reach = r[p] + extra
+            g = tri_mesh[t]
+            ux = x[p, 0] - mesh_pose[g, 9]
+            uy = x[p, 1] - mesh_pose[g, 10]
+            uz = x[p, 2] - mesh_pose[g, 11]
             inside = True
-            ux = x[p, 0] - mesh_pose[m, 9]
-            uy = x[p, 1] - mesh_pose[m, 10]
-            uz = x[p, 2] - mesh_pose[m, 11]
             for a in range(3):
-                xa = mesh_pose[m, a] * ux + mesh_pose[m, 3 + a] * uy + mesh_pose[m, 6 + a] * uz
+                xa = mesh_pose[g, a] * ux + mesh_pose[g, 3 + a] * uy + mesh_pose[g, 6 + a] * uz
                 if xa < tri_lo[t, a] - reach or xa > tri_hi[t, a] + reach:
                     inside = False
             if not inside:
                 continue
-            qx, qy, qz, feat = _tri_closest_call(
+            qx, qy, qz, feat = _tri_closest(
                 t, x[p, 0], x[p, 1], x[p, 2], tri_v, tri_mesh, mesh_pose
             )
             d2 = (qx - x[p, 0]) ** 2 + (qy - x[p, 1]) ** 2 + (qz - x[p, 2]) ** 2
             if d2 < reach * reach:
-                tri[c] = t
-                c += 1
-    return count, ptr, tri
+                if m == cap:
+                    cap *= 2
+                    grown = np.empty(cap, dtype=np.int64)
+                    for q in range(m):  # (a loop: a slice copy compiles
+                        grown[q] = tri[q]  # Numba's shape-error machinery, ~5 s)
+                    tri = grown
+                tri[m] = t
+                m += 1
+                count[p] += 1
+        ptr[p + 1] = m
+    out = np.empty(m, dtype=np.int64)
+    for q in range(m):
+        out[q] = tri[q]
+    return count, ptr, out

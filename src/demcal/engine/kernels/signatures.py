@@ -299,17 +299,6 @@ SIGNATURES: dict[str, list[tuple[str, ...]]] = {
             "float64",
         ),
     ],
-    "demcal.engine.kernels.neighbours:_tri_closest_call": [
-        (
-            "int64",
-            "float64",
-            "float64",
-            "float64",
-            "array(float64, 3, C)",
-            "array(int64, 1, C)",
-            "array(float64, 2, C)",
-        ),
-    ],
     "demcal.engine.kernels.neighbours:find_pairs": [
         (
             "array(float64, 2, C)",
