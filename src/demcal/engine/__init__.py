@@ -6,6 +6,7 @@ The engine imports nothing of demcal but :mod:`demcal.materials`, :mod:`demcal.e
 :mod:`demcal.units`.
 """
 
+from demcal.engine import fingerprint  # noqa: F401  (the source fingerprint, taken now)
 from demcal.engine.threads import default_wait_policy
 
 # OpenMP threads that wait at a barrier spin briefly, then sleep (GOMP_SPINCOUNT), unless the

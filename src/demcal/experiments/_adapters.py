@@ -334,32 +334,22 @@ def reform_bonds(sim: Any, spec: Any, bonds: Any) -> None:
     sim.reform_bonds(bonds, pairs=inv[np.asarray(spec.bonds, dtype=np.int64)], contact_radius=rc)
 
 
-_ENGINE_FP: str | None = None
-
-
 def engine_source_files() -> list[Path]:
     """The files whose content decides the engine's numbers: every ``.py`` under
     ``demcal/engine/`` (its ``kernels/`` package included) and ``demcal/materials.py``."""
-    import demcal.engine
-    import demcal.materials
+    from demcal.engine.fingerprint import source_files
 
-    root = Path(demcal.engine.__file__).parent
-    return [*sorted(root.rglob("*.py")), Path(demcal.materials.__file__)]
+    return source_files()
 
 
 def engine_fingerprint() -> str:
     """sha256 of the engine's source (:func:`engine_source_files`, each with its path below
-    ``demcal/``), so a cached settled state is never reused by a changed engine."""
-    global _ENGINE_FP
-    if _ENGINE_FP is None:
-        import demcal
+    ``demcal/``) as this process imported it, so a cached settled state is never reused by a
+    changed engine, nor stored under the key of code the process does not run
+    (:mod:`demcal.engine.fingerprint`)."""
+    from demcal.engine.fingerprint import SOURCE_FINGERPRINT
 
-        base = Path(demcal.__file__).parent
-        h = hashlib.sha256()
-        for f in engine_source_files():
-            h.update(f.relative_to(base).as_posix().encode() + f.read_bytes())
-        _ENGINE_FP = h.hexdigest()[:16]
-    return _ENGINE_FP
+    return SOURCE_FINGERPRINT
 
 
 def checkpoint_readable(path: Path, table: Any, base: Any) -> bool:
