@@ -111,3 +111,25 @@ print(json.dumps([ran, names]))
     assert ran is False  # stamp found
     kernels = {k.split(":")[1] for k in SIGNATURES}
     assert not kernels & set(names), f"compiled again: {sorted(kernels & set(names))}"
+
+
+def test_one_core_still_compiles_in_a_child_process(tmp_path, monkeypatch):
+    """With one core the kernels are still compiled by a worker process, not in the run's own:
+    kernels compiled in the running process gave other bits than the same kernels loaded from
+    the cache (the contact records of the first step of the paper-size half bulb), so a first
+    run on a one-core machine disagreed with every later run."""
+    calls = []
+
+    def fake_pool(table, workers):
+        calls.append(workers)
+        return {}
+
+    monkeypatch.setenv(P.ENV_SWITCH, "1")
+    monkeypatch.setattr(P, "_done_in_process", False)
+    monkeypatch.setattr(P, "_cache_dir", lambda: tmp_path)
+    monkeypatch.setattr(P, "compile_parallel", fake_pool)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    assert P.ensure_compiled() is True
+    assert calls == [1]
+    assert list(tmp_path.glob("demcal-precompiled-*.stamp"))  # later runs skip the pool

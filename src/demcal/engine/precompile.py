@@ -225,7 +225,12 @@ def _cache_dir() -> Path | None:
 def ensure_compiled(workers: int | None = None) -> bool:
     """Compile the engine's kernels in parallel into the cache unless that was done for this
     Numba, CPU and source already. Returns True when this call ran the pool. Never raises: on
-    any failure the run compiles in-process as without it."""
+    any failure the run compiles in-process as without it.
+
+    With one core the pool has one worker: nothing is gained in time, but the run then executes
+    the kernels as loaded from the cache, like every later run. Kernels compiled in the running
+    process do not always give the same bits: measured on the paper-size half bulb, the contact
+    records of the first step differed (docs/engine.md, "Cold start and the same numbers")."""
     global _done_in_process
     if _done_in_process or os.environ.get(ENV_SWITCH, "1") == "0":
         return False
@@ -234,7 +239,7 @@ def ensure_compiled(workers: int | None = None) -> bool:
         cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
         workers = min(len(cores) if cores else (os.cpu_count() or 1), 8)
     n = workers
-    if n < 2:
+    if n < 1:
         return False
     try:
         try:
@@ -376,7 +381,7 @@ def _main(argv: list[str] | None = None) -> int:
         path.write_text(table_source(table))
         print(f"wrote {path}: {len(table)} kernels")
     else:
-        print("compiled" if ensure_compiled() else "nothing to do (cached, disabled or 1 core)")
+        print("compiled" if ensure_compiled() else "nothing to do (cached or disabled)")
     return 0
 
 
