@@ -133,3 +133,49 @@ def test_one_core_still_compiles_in_a_child_process(tmp_path, monkeypatch):
     assert P.ensure_compiled() is True
     assert calls == [1]
     assert list(tmp_path.glob("demcal-precompiled-*.stamp"))  # later runs skip the pool
+
+
+_FIRST_STEP = """
+import hashlib, os, sys
+os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core, before the engine
+from pathlib import Path
+from demcal.experiments import TESTS, load_experiment_config
+from demcal.experiments import _adapters as ad
+cfg = load_experiment_config(Path(sys.argv[1]), preset="quick")
+test = TESTS[cfg.test.kind](cfg)
+spec, scale = test.specimen()
+table = ad.material_table(cfg)
+base = ad.base_mesh(cfg, spec)
+sim = ad.new_simulation(
+    cfg, spec, table, [base], ad.bond_parameters(cfg, scale), (0.0, 0.0, -cfg.si.gravity)
+)
+sim.run(steps=1)
+st = sim.state
+print("HASH", hashlib.sha1(st.velocities.tobytes() + sim._c_out.tobytes()).hexdigest())
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs CPU affinity (Linux)")
+def test_a_first_run_on_one_core_gives_the_bits_of_every_later_run(tmp_path):
+    """On one core, a first run from an empty cache and a second run that loads the cache give
+    the same contact records and velocities after one step of the quick half bulb (the bug: the
+    first run compiled its kernels in its own process, and those gave other bits, from the first
+    step's contacts on; docs/engine.md, "Cold start and the same numbers")."""
+    from pathlib import Path
+
+    cfg = Path(__file__).resolve().parents[2] / "examples" / "ftb_shear.toml"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    env["DEMCAL_CACHE_DIR"] = str(tmp_path / "demcal")
+    env.pop(P.ENV_SWITCH, None)
+    runs = []
+    for _ in range(2):
+        out = subprocess.run(
+            [sys.executable, "-c", _FIRST_STEP, str(cfg)],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        runs.append([ln for ln in out.splitlines() if ln.startswith("HASH")][-1])
+    assert runs[0] == runs[1]
