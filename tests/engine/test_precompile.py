@@ -63,16 +63,17 @@ def test_call_graph_puts_callees_first():
     keys = set(SIGNATURES)
     step = "demcal.engine.kernels.step:"
     assert P.callees(step + "advance", keys) == {
-        step + "forces_fused",
-        "demcal.engine.kernels.integration:gather_kick",
-        "demcal.engine.kernels.integration:kick_drift",
+        "demcal.engine.kernels.bonds:_bonds_blocked",
+        "demcal.engine.kernels.contacts:_pairs_blocked",
+        "demcal.engine.kernels.integration:_gather_kick_range",
+        "demcal.engine.kernels.integration:_kick_drift_range",
+        "demcal.engine.kernels.walls:_walls_range",
         "demcal.engine.kernels.walls:mesh_kinematics",
         "demcal.engine.kernels.walls:sum_wall_rows",
     }
-    assert P.callees(step + "forces_fused", keys) == {
-        "demcal.engine.kernels.bonds:_bonds_blocked",
-        "demcal.engine.kernels.contacts:_pairs_blocked",
-        "demcal.engine.kernels.walls:_walls_range",
+    assert P.callees("demcal.engine.kernels.bonds:_bonds_blocked", keys) == {
+        "demcal.engine.kernels.bonds:_bond_block_math",
+        "demcal.engine.kernels.bonds:_bonds_range",
     }
 
 

@@ -159,6 +159,7 @@ def compile_parallel(table: dict[str, list[tuple[str, ...]]], workers: int) -> d
     done: set[str] = set()
     times: dict[str, float] = {}
     todo = set(keys)
+    t_pool = time.perf_counter()
     try:
         while todo or busy:
             ready = sorted((k for k in todo if deps[k] <= done), key=lambda k: (-_rank(k), k))
@@ -181,6 +182,12 @@ def compile_parallel(table: dict[str, list[tuple[str, ...]]], workers: int) -> d
                     log.warning("precompiling %s failed: %s", reply[0], reply[2])
                 else:
                     times[reply[0]] = reply[1]
+                    log.debug(
+                        "compiled %s: %.2f s, done at %.2f s",
+                        reply[0],
+                        reply[1],
+                        time.perf_counter() - t_pool,
+                    )
                 done.add(busy.pop(p))
                 idle.append(p)
     finally:

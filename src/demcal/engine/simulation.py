@@ -23,19 +23,19 @@ from demcal.engine.checkpoint import load_checkpoint, save_checkpoint
 from demcal.engine.energy import potential_energy
 from demcal.engine.kernels.bonds import B_FN, B_FT, B_LEN0, B_LMAX, B_MN, B_MT, BOND_ROWS
 from demcal.engine.kernels.contacts import HIST_COLUMNS
-from demcal.engine.kernels.integration import gather
 from demcal.engine.kernels.neighbours import (
     find_pairs,
     transfer_rows,
     transpose_pairs,
     wall_candidates,
 )
-from demcal.engine.kernels.step import STATUS_DIVERGED, STATUS_REBUILD, advance, forces_fused
-from demcal.engine.kernels.walls import mesh_kinematics, sum_wall_rows
+from demcal.engine.kernels.step import STATUS_DIVERGED, STATUS_REBUILD, advance
+from demcal.engine.kernels.walls import mesh_kinematics
 from demcal.engine.pairs import TableView, pair_tables
 from demcal.engine.precompile import ensure_compiled
 from demcal.engine.recorders import Recorder
 from demcal.engine.removal import remove_spheres
+from demcal.engine.setup_forces import setup_forces
 from demcal.engine.state import ParticleState
 from demcal.engine.threads import Threads, ThreadTuner, thread_candidates
 from demcal.engine.timestep import bond_time_step, rayleigh_time_step
@@ -590,98 +590,8 @@ class Simulation:
 
     def _compute_forces_now(self) -> None:
         """Forces and torques at the current state without advancing any history (setup)."""
-        st = self.state
-        estar, gstar, beta, mus, mur = self._tables
         self._kinematics()
-        # the step's own fused kernel (already compiled for advance, so a cold start compiles
-        # the contact, bond and wall code once), with dt = 0: no history advances
-        bp = self._bond_par
-        forces_fused(
-            4 * self.threads,
-            len(self._b_i) > 0,
-            st.positions,
-            st.velocities,
-            st.angular_velocities,
-            st.radius,
-            st.inertia,
-            st.fixed,
-            self._mat,
-            self._c_ptr,
-            self._c_j,
-            self._c_hist,
-            self._c_act,
-            self._c_out,
-            estar,
-            gstar,
-            beta,
-            mus,
-            mur,
-            self._roll_model,
-            self._clip_normal,
-            st.mass,
-            0.0,
-            self._b_i,
-            self._b_j,
-            self._b_intact,
-            self._b_state,
-            self._b_break_t,
-            self._b_break_x,
-            self._b_out,
-            bp[0],
-            bp[1],
-            bp[2],
-            bp[3],
-            bp[4],
-            bp[5],
-            bp[6],
-            bp[7],
-            bp[8],
-            self._zeta,
-            self.time,
-            self._w_rows,
-            self._w_ptr,
-            self._w_tri,
-            self._w_hist,
-            self._w_act,
-            self._w_fp,
-            self._w_tp,
-            self._w_fm,
-            self._w_tm,
-            self._tri_v,
-            self._tri_mesh,
-            self._tri_nbr,
-            self._tri_eid,
-            self._tri_vid,
-            self._vt_ptr,
-            self._vt_tri,
-            self._mesh_disp,
-            self._mesh_pose,
-            self._mesh_omega,
-            self._mesh_vel,
-            self._mesh_ref,
-            self._mesh_mat,
-        )
-        sum_wall_rows(self._w_fm, self._w_tm, self._mesh_f, self._mesh_t)
-        gather(
-            st.force,
-            st.torque,
-            st.mass,
-            st.external_force,
-            st.external_torque,
-            self.gravity,
-            self._c_ptr,
-            self._c_act,
-            self._c_out,
-            self._ct_ptr,
-            self._ct_k,
-            self._pb_ptr,
-            self._pb_ent,
-            self._b_intact,
-            self._b_out,
-            self._w_rowof,
-            self._w_fp,
-            self._w_tp,
-        )
+        setup_forces(self)
         self._sync_walls()
 
     def _kinematics(self) -> None:

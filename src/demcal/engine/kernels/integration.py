@@ -1,10 +1,12 @@
 """Velocity-Verlet integration: the half kicks, the drift, the force gather and the
 per-particle checks (non-finite, speed limit, domain, Verlet skin).
 
-* reference: :func:`kick_drift` (also the first half kick of every step), :func:`gather`
-  (serial; the setup's force evaluation) and :func:`kick_check` — one loop each.
-* fast: :func:`gather_kick` — gather + second half kick + checks of a chunk of particles in one
-  pass (:func:`_gather_kick_range`), one parallel region; same arithmetic in the same order.
+* :func:`_kick_drift_range` — the first half kick and the drift of a chunk of particles (every
+  step's first parallel loop in ``step.advance``).
+* reference: :func:`gather` (serial; the setup's force evaluation) and :func:`kick_check` —
+  one loop each.
+* fast: :func:`_gather_kick_range` — gather + second half kick + checks of a chunk of particles
+  in one pass (the step's last parallel loop); the same arithmetic in the same order.
 
 The gather sums each particle's pair, bond and wall records in a fixed order, so the forces do
 not depend on the thread count.
@@ -30,13 +32,14 @@ def _local_damp(fc, vc, alpha):
     return fc
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def kick_drift(x, v, w, f, tq, mass, inertia, fixed, local_damping, dt):
-    """First half of velocity Verlet: v += F/m dt/2, ω += T/I dt/2, x += v dt (fixed particles
-    keep their prescribed velocity)."""
+@njit(cache=True, fastmath=FASTMATH)
+def _kick_drift_range(lo, hi, x, v, w, f, tq, mass, inertia, fixed, local_damping, dt):
+    """First half of velocity Verlet for particles lo..hi-1: v += F/m dt/2, ω += T/I dt/2,
+    x += v dt (fixed particles keep their prescribed velocity). Serial; ``step.advance`` runs it
+    per chunk in a parallel loop."""
     h = 0.5 * dt
-    for p_ in prange(x.shape[0]):
-        p = np.uint64(p_)  # unsigned indices: no negative-index wrap-around code per access
+    for p_ in range(lo, hi):
+        p = np.uint64(p_)
         if not fixed[p]:
             im = h / mass[p]
             ii = h / inertia[p]
@@ -246,7 +249,9 @@ def _gather_kick_range(
     dom_hi,
     flags,
 ):
-    """Particles lo..hi-1: gather, second half kick, checks (serial; per chunk)."""
+    """Particles lo..hi-1: gather, second half kick, checks (serial; ``step.advance`` runs it
+    per chunk in a parallel loop, then sums the returned counts). Returns (number of particles
+    needing a rebuild, number of bad particles); ``flags`` as in :func:`kick_check`."""
     h = 0.5 * dt
     n_rebuild = 0
     n_bad = 0
@@ -356,85 +361,4 @@ def _gather_kick_range(
             n_rebuild += 1
         elif fl > 1:
             n_bad += 1
-    return n_rebuild, n_bad
-
-
-@njit(cache=True, parallel=True)
-def gather_kick(
-    nch,
-    f,
-    tq,
-    mass,
-    fext,
-    text,
-    gravity,
-    c_ptr,
-    c_act,
-    c_out,
-    ct_ptr,
-    ct_k,
-    pb_ptr,
-    pb_ent,
-    b_intact,
-    b_out,
-    w_rowof,
-    w_fp,
-    w_tp,
-    x,
-    v,
-    w,
-    inertia,
-    fixed,
-    local_damping,
-    dt,
-    x_build,
-    half_skin2,
-    vmax2,
-    dom_lo,
-    dom_hi,
-    flags,
-):
-    """Gather, second half kick and checks of every particle in one parallel region.
-    Returns (number of particles needing a rebuild, number of bad particles)."""
-    n_p = f.shape[0]
-    n_rebuild = 0
-    n_bad = 0
-    for ch in prange(nch):
-        nr, nbad = _gather_kick_range(
-            ch * n_p // nch,
-            (ch + 1) * n_p // nch,
-            f,
-            tq,
-            mass,
-            fext,
-            text,
-            gravity,
-            c_ptr,
-            c_act,
-            c_out,
-            ct_ptr,
-            ct_k,
-            pb_ptr,
-            pb_ent,
-            b_intact,
-            b_out,
-            w_rowof,
-            w_fp,
-            w_tp,
-            x,
-            v,
-            w,
-            inertia,
-            fixed,
-            local_damping,
-            dt,
-            x_build,
-            half_skin2,
-            vmax2,
-            dom_lo,
-            dom_hi,
-            flags,
-        )
-        n_rebuild += nr
-        n_bad += nbad
     return n_rebuild, n_bad

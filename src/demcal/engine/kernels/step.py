@@ -1,10 +1,17 @@
 """The time loop: :func:`advance` runs whole velocity-Verlet steps inside one Numba function.
 
-Per step: ``integration.kick_drift`` → ``walls.mesh_kinematics`` → :func:`forces_fused`
-(contacts, bonds and wall rows of the step in ONE parallel region over fixed chunks) →
-``walls.sum_wall_rows`` → ``integration.gather_kick`` → wall-skin test. It returns to Python
-for list rebuilds (status ``STATUS_REBUILD``), divergence (``STATUS_DIVERGED``) or when the
-requested steps are done (``STATUS_DONE``).
+Per step, three parallel loops over the same fixed chunks (``nch`` of them, so results do not
+depend on the thread count): ``integration._kick_drift_range`` (kick ½ + drift) →
+``walls.mesh_kinematics`` → contacts, bonds and wall rows (``contacts._pairs_blocked``,
+``bonds._bonds_blocked``, ``walls._walls_range``) → ``walls.sum_wall_rows`` →
+``integration._gather_kick_range`` (gather, kick ½, checks) → wall-skin test. It returns to
+Python for list rebuilds (status ``STATUS_REBUILD``), divergence (``STATUS_DIVERGED``) or when
+the requested steps are done (``STATUS_DONE``).
+
+The loops sit in ``advance`` itself rather than in parallel kernels of their own: Numba links
+every callee's code into its caller and optimises and emits it again, so each extra parallel
+layer between ``advance`` and the range functions cost a full recompilation of all of them
+(docs/engine.md, "Parallel compilation").
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from numba import njit, prange
 
 from demcal.engine.kernels.bonds import _block_start, _bonds_blocked
 from demcal.engine.kernels.contacts import _pairs_blocked
-from demcal.engine.kernels.integration import gather_kick, kick_drift
+from demcal.engine.kernels.integration import _gather_kick_range, _kick_drift_range
 from demcal.engine.kernels.walls import _walls_range, mesh_kinematics, sum_wall_rows
 
 #: status codes returned by :func:`advance`
@@ -25,178 +32,6 @@ STATUS_DIVERGED = 2
 
 
 @njit(cache=True, parallel=True)
-def forces_fused(
-    nch,
-    has_bonds,
-    x,
-    v,
-    w,
-    r,
-    inertia,
-    fixed,
-    mat,
-    c_ptr,
-    c_j,
-    c_hist,
-    c_act,
-    c_out,
-    p_estar,
-    p_gstar,
-    p_beta,
-    p_mus,
-    p_mur,
-    roll_model,
-    clip_normal,
-    mass,
-    dt,
-    b_i,
-    b_j,
-    b_intact,
-    b_state,
-    b_break_t,
-    b_break_x,
-    b_out,
-    kn,
-    ks,
-    kt,
-    kb,
-    area,
-    jpol,
-    rb,
-    sigma_c,
-    tau_c,
-    zeta,
-    time,
-    w_rows,
-    w_ptr,
-    w_tri,
-    w_hist,
-    w_act,
-    w_fp,
-    w_tp,
-    w_fm,
-    w_tm,
-    tri_v,
-    tri_mesh,
-    tri_nbr,
-    tri_eid,
-    tri_vid,
-    vt_ptr,
-    vt_tri,
-    mesh_disp,
-    mesh_pose,
-    mesh_omega,
-    mesh_vel,
-    mesh_ref,
-    mesh_mat,
-):
-    """Pair contacts, bonds and wall rows of one step in ONE parallel region: chunk c of ``nch``
-    handles the c-th slice of each list through the serial range functions (a fixed split, so
-    results do not depend on the thread count)."""
-    n_p = x.shape[0]
-    nb = b_i.shape[0]
-    n_rows = w_rows.shape[0]
-    for ch in prange(nch):
-        _pairs_blocked(
-            ch * n_p // nch,
-            (ch + 1) * n_p // nch,
-            x,
-            v,
-            w,
-            r,
-            inertia,
-            fixed,
-            mat,
-            c_ptr,
-            c_j,
-            c_hist,
-            c_act,
-            c_out,
-            p_estar,
-            p_gstar,
-            p_beta,
-            p_mus,
-            p_mur,
-            roll_model,
-            clip_normal,
-            mass,
-            dt,
-        )
-        if has_bonds:
-            _bonds_blocked(
-                _block_start(ch, nch, nb),
-                _block_start(ch + 1, nch, nb),
-                x,
-                v,
-                w,
-                r,
-                mass,
-                inertia,
-                fixed,
-                b_i,
-                b_j,
-                b_intact,
-                b_state,
-                b_break_t,
-                b_break_x,
-                b_out,
-                kn,
-                ks,
-                kt,
-                kb,
-                area,
-                jpol,
-                rb,
-                sigma_c,
-                tau_c,
-                zeta,
-                time,
-                dt,
-            )
-        _walls_range(
-            ch * n_rows // nch,
-            (ch + 1) * n_rows // nch,
-            x,
-            v,
-            w,
-            r,
-            mass,
-            inertia,
-            mat,
-            w_rows,
-            w_ptr,
-            w_tri,
-            w_hist,
-            w_act,
-            w_fp,
-            w_tp,
-            w_fm,
-            w_tm,
-            tri_v,
-            tri_mesh,
-            tri_nbr,
-            tri_eid,
-            tri_vid,
-            vt_ptr,
-            vt_tri,
-            mesh_disp,
-            mesh_pose,
-            mesh_omega,
-            mesh_vel,
-            mesh_ref,
-            mesh_mat,
-            p_estar,
-            p_gstar,
-            p_beta,
-            p_mus,
-            p_mur,
-            roll_model,
-            clip_normal,
-            dt,
-        )
-
-
-@njit(cache=True)
 def advance(
     nsteps,
     nch,
@@ -287,7 +122,7 @@ def advance(
     rebuilt (status 1) or the run diverged (status 2). Returns (status, steps_done, time).
     Time is t_origin + (step0 + s) dt, so how a run is cut into calls changes no number.
 
-    Per step: kick ½ + drift → walls move to t + dt → pair contacts → bonds → mesh contacts →
+    Per step: kick ½ + drift → walls move to t + dt → pair contacts, bonds, mesh contacts →
     gather forces → kick ½ + checks.
     """
     kn = bond_par[0]
@@ -299,10 +134,26 @@ def advance(
     rb = bond_par[6]
     sigma_c = bond_par[7]
     tau_c = bond_par[8]
-    has_bonds = b_i.shape[0] > 0
+    n_p = x.shape[0]
+    nb = b_i.shape[0]
+    has_bonds = nb > 0
     time = t_origin + step0 * dt
     for s in range(nsteps):
-        kick_drift(x, v, w, f, tq, mass, inertia, fixed, local_damping, dt)
+        for ch in prange(nch):  # kick ½ + drift
+            _kick_drift_range(
+                ch * n_p // nch,
+                (ch + 1) * n_p // nch,
+                x,
+                v,
+                w,
+                f,
+                tq,
+                mass,
+                inertia,
+                fixed,
+                local_damping,
+                dt,
+            )
         time = t_origin + (step0 + s + 1) * dt
         mesh_kinematics(
             time,
@@ -317,106 +168,148 @@ def advance(
             mesh_pose,
             mesh_ang,
         )
-        forces_fused(
-            nch,
-            has_bonds,
-            x,
-            v,
-            w,
-            r,
-            inertia,
-            fixed,
-            mat,
-            c_ptr,
-            c_j,
-            c_hist,
-            c_act,
-            c_out,
-            p_estar,
-            p_gstar,
-            p_beta,
-            p_mus,
-            p_mur,
-            roll_model,
-            clip_normal,
-            mass,
-            dt,
-            b_i,
-            b_j,
-            b_intact,
-            b_state,
-            b_break_t,
-            b_break_x,
-            b_out,
-            kn,
-            ks,
-            kt,
-            kb,
-            area,
-            jpol,
-            rb,
-            sigma_c,
-            tau_c,
-            zeta,
-            time,
-            w_rows,
-            w_ptr,
-            w_tri,
-            w_hist,
-            w_act,
-            w_fp,
-            w_tp,
-            w_fm,
-            w_tm,
-            tri_v,
-            tri_mesh,
-            tri_nbr,
-            tri_eid,
-            tri_vid,
-            vt_ptr,
-            vt_tri,
-            mesh_disp,
-            mesh_pose,
-            mesh_omega,
-            mesh_vel,
-            mesh_ref,
-            mesh_mat,
-        )
+        # pair contacts, bonds and wall rows in ONE parallel loop: chunk ch handles the ch-th
+        # slice of each list (a fixed split: results do not depend on the thread count)
+        n_rows = w_rows.shape[0]
+        for ch in prange(nch):
+            _pairs_blocked(
+                ch * n_p // nch,
+                (ch + 1) * n_p // nch,
+                x,
+                v,
+                w,
+                r,
+                inertia,
+                fixed,
+                mat,
+                c_ptr,
+                c_j,
+                c_hist,
+                c_act,
+                c_out,
+                p_estar,
+                p_gstar,
+                p_beta,
+                p_mus,
+                p_mur,
+                roll_model,
+                clip_normal,
+                mass,
+                dt,
+            )
+            if has_bonds:
+                _bonds_blocked(
+                    _block_start(ch, nch, nb),
+                    _block_start(ch + 1, nch, nb),
+                    x,
+                    v,
+                    w,
+                    r,
+                    mass,
+                    inertia,
+                    fixed,
+                    b_i,
+                    b_j,
+                    b_intact,
+                    b_state,
+                    b_break_t,
+                    b_break_x,
+                    b_out,
+                    kn,
+                    ks,
+                    kt,
+                    kb,
+                    area,
+                    jpol,
+                    rb,
+                    sigma_c,
+                    tau_c,
+                    zeta,
+                    time,
+                    dt,
+                )
+            _walls_range(
+                ch * n_rows // nch,
+                (ch + 1) * n_rows // nch,
+                x,
+                v,
+                w,
+                r,
+                mass,
+                inertia,
+                mat,
+                w_rows,
+                w_ptr,
+                w_tri,
+                w_hist,
+                w_act,
+                w_fp,
+                w_tp,
+                w_fm,
+                w_tm,
+                tri_v,
+                tri_mesh,
+                tri_nbr,
+                tri_eid,
+                tri_vid,
+                vt_ptr,
+                vt_tri,
+                mesh_disp,
+                mesh_pose,
+                mesh_omega,
+                mesh_vel,
+                mesh_ref,
+                mesh_mat,
+                p_estar,
+                p_gstar,
+                p_beta,
+                p_mus,
+                p_mur,
+                roll_model,
+                clip_normal,
+                dt,
+            )
         sum_wall_rows(w_fm, w_tm, mesh_f, mesh_t)
-        n_reb, n_bad = gather_kick(
-            nch,
-            f,
-            tq,
-            mass,
-            fext,
-            text,
-            gravity,
-            c_ptr,
-            c_act,
-            c_out,
-            ct_ptr,
-            ct_k,
-            pb_ptr,
-            pb_ent,
-            b_intact,
-            b_out,
-            w_rowof,
-            w_fp,
-            w_tp,
-            x,
-            v,
-            w,
-            inertia,
-            fixed,
-            local_damping,
-            dt,
-            x_build,
-            half_skin2,
-            vmax2,
-            dom_lo,
-            dom_hi,
-            flags,
-        )
+        n_reb = 0
+        n_bad = 0
+        for ch in prange(nch):  # gather (fixed order per particle), kick ½, checks
+            nr, nbad = _gather_kick_range(
+                ch * n_p // nch,
+                (ch + 1) * n_p // nch,
+                f,
+                tq,
+                mass,
+                fext,
+                text,
+                gravity,
+                c_ptr,
+                c_act,
+                c_out,
+                ct_ptr,
+                ct_k,
+                pb_ptr,
+                pb_ent,
+                b_intact,
+                b_out,
+                w_rowof,
+                w_fp,
+                w_tp,
+                x,
+                v,
+                w,
+                inertia,
+                fixed,
+                local_damping,
+                dt,
+                x_build,
+                half_skin2,
+                vmax2,
+                dom_lo,
+                dom_hi,
+                flags,
+            )
+            n_reb += nr
+            n_bad += nbad
         if n_bad > 0:
             return STATUS_DIVERGED, s + 1, time
         # the walls' next displacement leaving the skin also forces a rebuild
