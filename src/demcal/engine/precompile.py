@@ -2,7 +2,7 @@
 
 A first run compiles every kernel it calls, one after another in one process (≈ 55 s on the
 2-core dev machine, docs/engine.md "Cold start"). The kernels form a call graph (``advance``
-calls ``forces_fused``, which calls ``_bonds_blocked``, ...) and each caller needs its callees
+calls ``_bonds_blocked``, which calls ``_bond_block_math``, ...) and each caller needs its callees
 compiled first, but kernels on different branches are independent. :func:`ensure_compiled`
 (called by the first :class:`~demcal.engine.Simulation` of a process) compiles them in a pool
 of worker processes, each kernel as soon as its callees are in the cache, for the argument

@@ -9,7 +9,7 @@ breakage, optional bond damping.
   are redone by ``_bonds_range``. Same equations, results equal to round-off
   (``tests/engine/test_bond_block.py``).
 * :func:`bond_forces` — every bond through ``_bonds_blocked`` (tests, ``Simulation``);
-  ``step.forces_fused`` calls ``_bonds_blocked`` per chunk, chunks starting at
+  ``step.advance`` calls ``_bonds_blocked`` per chunk, chunks starting at
   :func:`_block_start` (multiples of ``BOND_BLOCK``, so results do not depend on the threads).
 
 ``b_out[b]`` = (force on j, torque on i, torque on j), gathered per particle by
@@ -193,7 +193,7 @@ def _bonds_range(
     time,
     dt,
 ):
-    """Items lo..hi-1 of ``bond_forces`` (serial; called per chunk by forces_fused)."""
+    """Items lo..hi-1 of ``bond_forces`` (serial; called per chunk by step.advance)."""
     inv_a = 1.0 / area
     c_bend = rb / (0.5 * jpol)  # R_B / I = 2 R_B / J
     c_twist = rb / jpol

@@ -13,7 +13,7 @@
   scalar kernel). Same law, same order; equal to the scalar kernel to round-off
   (``tests/engine/test_pair_block.py``), and independent of the chunking.
 * :func:`pair_forces` (every pair; what tests and ``Simulation._compute_forces`` call) and
-  ``step.forces_fused`` (fixed chunks inside the fused step) both run ``_pairs_blocked``.
+  ``step.advance`` (fixed chunks inside the fused step) both run ``_pairs_blocked``.
 
 Conventions (all pair kernels): ``n`` is the unit vector from i to j; a pair kernel writes the
 force *on j* (the force on i is its negative) and the torques on i and on j into its own
@@ -250,7 +250,7 @@ def _pairs_range(
     mass,
     dt,
 ):
-    """Items lo..hi-1 of ``pair_forces`` (serial; called per chunk by forces_fused)."""
+    """Items lo..hi-1 of ``pair_forces`` (serial; called per chunk by step.advance)."""
     one = np.uint64(1)
     for i_ in range(lo, hi):
         # unsigned indices: no negative-index wrap-around code on every load

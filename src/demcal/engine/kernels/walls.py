@@ -4,7 +4,7 @@
   placed by its mesh's pose), :func:`_feature_kept` (one contact per local minimum of the
   distance: no double counting at shared edges and vertices).
 * reference / fast: :func:`wall_forces` (every wall row) runs :func:`_walls_range` over all
-  rows; ``step.forces_fused`` runs ``_walls_range`` per chunk. The contact law is
+  rows; ``step.advance`` runs ``_walls_range`` per chunk. The contact law is
   ``contacts.hertz_mindlin`` (the wall plays j; ``n`` points from the sphere centre to the
   closest point).
 * :func:`sum_wall_rows` (force and torque on each mesh, fixed order) and
@@ -287,7 +287,7 @@ def _walls_range(
     clip_normal,
     dt,
 ):
-    """Items lo..hi-1 of ``wall_forces`` (serial; called per chunk by forces_fused)."""
+    """Items lo..hi-1 of ``wall_forces`` (serial; called per chunk by step.advance)."""
     n_mesh = mesh_disp.shape[0]
     for row_ in range(lo, hi):
         # unsigned indices: no negative-index wrap-around code on every load
