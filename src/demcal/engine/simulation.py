@@ -621,8 +621,13 @@ class Simulation:
         return self.threads if self.thread_tuner is None else self.thread_tuner.best
 
     def _advance(self, nsteps: int) -> tuple[int, int]:
-        """Up to ``nsteps`` steps (fewer when the tuner times a chunk); the chunk count of the
-        fused kernels is 4 × ``self.threads`` whatever thread count runs them."""
+        """Up to ``nsteps`` steps (fewer when the tuner times a chunk); the step's parallel loops
+        run ``self.threads`` chunks (the largest thread count tried) whatever count runs them.
+
+        One chunk per thread: the loops are scheduled statically, so more chunks gave each thread
+        the same half of every list at the cost of more scratch allocations and partial blocks
+        (reference bulb, 2 threads, interleaved: 4 × threads → 1 × threads chunks 464.3 → 422.9
+        µs/step, median of 6; the results are the same bits for any chunk count)."""
         tuner = self.thread_tuner
         if tuner is None:
             with Threads(self.threads):
@@ -639,7 +644,7 @@ class Simulation:
         estar, gstar, beta, mus, mur = self._tables
         status, done, _t = advance(
             nsteps,
-            4 * self.threads,
+            self.threads,
             self.step - self._step_origin,
             self._t_origin,
             self.dt,
