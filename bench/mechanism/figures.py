@@ -25,11 +25,17 @@ sys.path.insert(0, __file__.rsplit("/", 1)[0])
 from analyze import LAB_COMPRESSION_N, LAB_SHEAR_N, collect, read_curve  # noqa: E402
 
 SHOW = ["base", "joint001", "weib2", "mufb01", "coarse", "probe10", "stiff1e9_15", "m1", "m3"]
+#: the second round (docs/mechanism.md, "Tensile against shear strength", "Stiff bonds")
+SHOW2 = ["m1", "sr_m1", "sr_m1s270", "sr_m1sn5e7", "sr_m1stiff", "ms100", "hs100", "jr1"]
+#: candidates of the m1 model scale with m1's strength exponents (m1 vs m1_half)
+EXPONENTS_FROM = {
+    n: "m1" for n in ("sr_m1", "sr_m1s270", "sr_m1sn5e7", "sr_m1stiff", "ms100", "jr1", "m2", "m3")
+}
 
 
-def curves(root: str, data: dict, out: str) -> None:
+def curves(root: str, data: dict, out: str, show: list[str] = SHOW) -> None:
     fig, axs = plt.subplots(1, 2, figsize=(13, 5))
-    for k, name in enumerate(n for n in SHOW if n in data):
+    for k, name in enumerate(n for n in show if n in data):
         col = f"C{k}"
         for test, ax in (("compression", axs[0]), ("shear", axs[1])):
             for seed, v in sorted(data[name].get(test, {}).items())[:1]:
@@ -69,7 +75,7 @@ def fronts(data: dict, out: str) -> dict:
     res = {}
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     for name, d in data.items():
-        if name.endswith(("_half", "x20", "x80")):
+        if name.endswith(("_half", "x20", "x80")) or name == "sr_m1t10":
             continue
         s0, c0 = _means(d)
         if c0 is None:
@@ -77,9 +83,11 @@ def fronts(data: dict, out: str) -> dict:
         if s0 is None:  # compression-only candidates: the half bulb is the base model's
             s0 = base_s
         a, b = a0, b0
-        if f"{name}_half" in data:
-            sh, ch = _means(data[f"{name}_half"])
-            a, b = np.log(s0 / sh) / np.log(2.0), np.log(c0 / ch) / np.log(2.0)
+        half = f"{EXPONENTS_FROM.get(name, name)}_half"
+        if half in data:
+            sh, ch = _means(data[half])
+            s1, c1 = _means(data[EXPONENTS_FROM.get(name, name)])
+            a, b = np.log(s1 / sh) / np.log(2.0), np.log(c1 / ch) / np.log(2.0)
         ks = (LAB_SHEAR_N / s0) ** (1 / a)
         kc = (LAB_COMPRESSION_N / c0) ** (1 / b)
         k = np.geomspace(min(ks, kc), max(ks, kc), 200)
@@ -87,7 +95,7 @@ def fronts(data: dict, out: str) -> dict:
         ec = np.abs(c0 * k**b / LAB_COMPRESSION_N - 1)
         best = float(np.min(np.maximum(es, ec)))
         res[name] = {"a": float(a), "b": float(b), "minimax_error": best, "ratio": c0 / s0}
-        if name in SHOW or best < 1.0:
+        if name in SHOW or name in SHOW2 or best < 1.0:
             ax.plot(es * 100, ec * 100, lw=1.2, label=f"{name}: min max error {best * 100:.0f} %")
     ax.add_patch(plt.Rectangle((0, 0), 5, 5, color="g", alpha=0.2, label="both within 5 %"))
     ax.set_xlabel("flat-blade maximum: relative error (%)")
@@ -105,6 +113,7 @@ if __name__ == "__main__":
     root, outdir = sys.argv[1], sys.argv[2]
     data = collect(root)
     curves(root, data, f"{outdir}/mechanism_curves.png")
+    curves(root, data, f"{outdir}/mechanism_curves_strength_ratio.png", SHOW2)
     for name, r in sorted(
         fronts(data, f"{outdir}/mechanism_fronts.png").items(), key=lambda t: t[1]["minimax_error"]
     ):

@@ -70,3 +70,12 @@ def joint_targets(params: dict, test: str, seed: int) -> dict:
     if test == "compression":
         return {"rupture_force_N": c + _offset(seed, test)}
     return {"max_force_N": f + _offset(seed, test)}
+
+
+def proportional(params: dict, test: str, seed: int) -> dict:
+    """The compression force is 3 × the flat-blade force at every setting: each target can lie
+    inside its own reach while no setting meets both unless they stand in the ratio 3."""
+    f, _ = means(params)
+    if test == "compression":
+        return {"rupture_force_N": 3.0 * f}
+    return {"max_force_N": f}

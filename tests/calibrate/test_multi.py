@@ -200,7 +200,7 @@ def test_chain_meets_both_responses_and_reports_the_undetermined_factor(tmp_path
     assert s["intervals"][X6] == [1.2, 2.0]
     codes = [w["code"] for w in s["warnings"]]
     assert "factor_undetermined" in codes and "target_not_reached" not in codes
-    assert "target_outside_reach" not in codes
+    assert "target_outside_reach" not in codes and "targets_jointly_outside_reach" not in codes
     assert json.loads((out / "summary.json").read_text())["responses"] == s["responses"]
     # every design point ran both tests: one run per (point, test)
     with Store(out, create=False) as st:
@@ -278,6 +278,27 @@ def test_unreachable_target_is_warned_with_its_numbers_before_the_main_runs(tmp_
         assert st.stages()["single_factor"][1]["reach"]["comp"]["inside"] is False
     assert s["target_reached"] is False
     assert {r["name"]: r["within_band"] for r in s["responses"]} == {"flat": True, "comp": False}
+
+
+def test_a_pair_no_setting_meets_is_warned_before_the_main_runs(tmp_path):
+    # compression = 3 x flat everywhere; 35.2 N and 40 N each lie inside their own reach, but
+    # together they need the ratio 1.14: the best worst error is (r - 1)/(r + 1), r = 3 * 35.2/40
+    cfg = multi_config(comp_measured=40.0)
+    cfg["test"] = {"function": f"{HERE / 'analytic_multi.py'}:proportional"}
+    log = _Log()
+    s = Campaign(campaign_config_from_dict(cfg, HERE), tmp_path / "j", progress=log).run()
+    codes = [w["code"] for w in s["warnings"]]
+    assert "target_outside_reach" not in codes
+    w = next(w for w in s["warnings"] if w["code"] == "targets_jointly_outside_reach")
+    r = 3 * MEASURED[0] / 40.0
+    assert w["min_max_error"] == pytest.approx((r - 1) / (r + 1), rel=1e-3)
+    assert w["errors"]["flat"] == pytest.approx(-w["errors"]["comp"], rel=1e-3)
+    assert "ratio comp/flat 3 to 3" in w["message"] and "measured 1.14" in w["message"]
+    assert any("no setting of the factor box meets every response" in m for m in log.lines)
+    with Store(tmp_path / "j", create=False) as st:
+        joint = st.stages()["single_factor"][1]["joint_reach"]
+    assert joint["inside"] is False and joint["factors"] == [X2, X5, X6]
+    assert s["target_reached"] is False
 
 
 def test_reach_from_a_space_filling_pre_design_when_single_factor_is_skipped(tmp_path):

@@ -519,11 +519,33 @@ class MultiChain:
                 "n_runs": len(obs),
                 "source": "single-factor tests (additive estimate over the levels)",
             }
-        self._set_reach(rows, "single_factor")
+        from demcal.calibrate.reach import joint_reach, log_additive_predictor
+
+        bases = [per[t.name]["responses"][names[0]][b] for t in self.targets]
+        joint = None
+        if len(self.targets) > 1 and all(v is not None and v > 0 for v in bases):
+            pred, lo, hi, used = log_additive_predictor(
+                levels, [per[t.name]["responses"] for t in self.targets], bases
+            )
+            joint = joint_reach(
+                pred,
+                lo,
+                hi,
+                used,
+                {t.name: t.measured for t in self.targets},
+                {t.name: t.tolerance_percent for t in self.targets},
+                {t.name: self._col(Y, j) for j, t in enumerate(self.targets)},
+                "single-factor tests, log-additive over the levels",
+                seed=seed,
+            )
+        self._set_reach(rows, "single_factor", joint)
         d["reach"] = rows
+        d["joint_reach"] = joint
         camp._decide("single_factor", "done", d)
 
-    def _set_reach(self, rows: dict[str, Any], source: str) -> None:
+    def _set_reach(
+        self, rows: dict[str, Any], source: str, joint: dict[str, Any] | None = None
+    ) -> None:
         warns = []
         for t in self.targets:
             r = rows.get(t.name)
@@ -552,7 +574,9 @@ class MultiChain:
                         "observed_high": r["observed"][1],
                     }
                 )
-        self.reach = {"responses": rows, "warnings": warns, "sources": [source]}
+        if joint is not None and joint.get("warning"):
+            warns.append(joint["warning"])
+        self.reach = {"responses": rows, "warnings": warns, "sources": [source], "joint": joint}
         self._warn_reach()
 
     def pre_design(self) -> None:
@@ -598,7 +622,25 @@ class MultiChain:
                 "n_runs": len(obs),
                 "source": f"a {n}-point Latin-hypercube pre-design (linear fit over the box)",
             }
-        self._set_reach(rows, "pre_design")
+        joint = None
+        if len(self.targets) > 1:
+            from demcal.calibrate.reach import joint_reach, linear_predictor
+
+            coefs = [{str(i): float(v) for i, v in fr.coefficients["coded"].items()} for fr in fits]
+            pred, lo_c, hi_c = linear_predictor(coefs, names)
+            joint = joint_reach(
+                pred,
+                lo_c,
+                hi_c,
+                names,
+                {t.name: t.measured for t in self.targets},
+                {t.name: t.tolerance_percent for t in self.targets},
+                {t.name: self._col(Y, j) for j, t in enumerate(self.targets)},
+                f"a {n}-point Latin-hypercube pre-design, linear fits",
+                seed=seed,
+                decode=lambda xc: lo + (np.asarray(xc) + 1.0) / 2.0 * (hi - lo),
+            )
+        self._set_reach(rows, "pre_design", joint)
         camp._decide(
             "reach",
             "done",
@@ -606,6 +648,7 @@ class MultiChain:
                 "points": [p[1] for p in pts],
                 "responses": Y.tolist(),
                 "reach": rows,
+                "joint_reach": joint,
                 "why": f"reach of each response from {n} space-filling runs",
             },
         )
