@@ -82,3 +82,12 @@ def nan_at_x1_max(params: dict, test: str, seed: int) -> dict:
     if params["contact_radius_mm"] >= 2.0:
         return {"max_force_N": float("nan")}
     return quadratic(params, test, seed)
+
+
+def undefined_at_x1_max(params: dict, test: str, seed: int) -> dict:
+    """:func:`quadratic`, except that the index is undefined (None, e.g. no rupture within the
+    travel) at contact radius 2.0 mm, with a curve."""
+    if params["contact_radius_mm"] >= 2.0:
+        t = np.linspace(0.0, 1.0, 11)
+        return {"max_force_N": None, "curve": {"time_s": t, "force_N": 5.0 * t}}
+    return quadratic(params, test, seed)

@@ -197,6 +197,22 @@ def test_failed_runs_are_retried_once_and_recorded(tmp_path, monkeypatch):
     assert s["simulated_N"] == pytest.approx(T, abs=1e-6)
 
 
+def test_an_undefined_index_is_not_run_again_and_its_curve_is_kept(tmp_path):
+    # the same inputs and seed give the same curve: a retry would only repeat it
+    s, _ = _run(
+        tmp_path, test={"function": f"{analytic.__file__}:undefined_at_x1_max", "target_N": T}
+    )
+    with Store(tmp_path) as st:
+        failed = st.runs("failed")
+        assert len(failed) == 1 and failed[0].attempts == 1
+        assert "undefined for this run" in failed[0].error and "not retried" in failed[0].error
+        assert failed[0].indices == {"max_force_N": None}
+        curve = st.load_curve(failed[0])
+    assert curve is not None and curve["force_N"][-1] == pytest.approx(5.0)
+    assert s["runs_failed"] == 1
+    assert s["simulated_N"] == pytest.approx(T, abs=1e-6)
+
+
 def test_user_step_reproduces_the_papers_path(tmp_path):
     # screening skipped; the paper's Table 6 start and step by hand
     start = {

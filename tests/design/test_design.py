@@ -81,6 +81,7 @@ def test_bulb_from_a_campaign_summary_and_explicit_parameters_win(tmp_path):
     (camp / "summary.json").write_text(
         json.dumps({"calibrated": {"normal_stiffness_N_per_m3": 2e8, "bond_radius_mm": 1.5}})
     )
+    (camp / "campaign.toml").write_text("[campaign]\nname = 'c'\n")  # no model overrides
     p = write_study(
         tmp_path, STUDY + '\n[bulb]\ncampaign = "camp"\n[bulb.parameters]\nbond_radius_mm = 1.7\n'
     )
@@ -93,6 +94,32 @@ def test_bulb_from_a_campaign_summary_and_explicit_parameters_win(tmp_path):
     assert params["bond_radius_mm"] == 1.7 and params["test.stop_after_break"] is True
     ref = run_parameters(cfg, RunSpec("reference", "arc", {}, 1))
     assert "test.tool_geometry" not in ref and ref["test.blade"] == "arc"
+
+
+def test_bulb_carries_the_campaign_model_and_the_study_overrides_win(tmp_path):
+    camp = tmp_path / "camp"
+    camp.mkdir()
+    (camp / "summary.json").write_text(json.dumps({"calibrated": {"bond_radius_mm": 1.5}}))
+    p = write_study(tmp_path, STUDY + '\n[bulb]\ncampaign = "camp"\n')
+    with pytest.raises(InputFileError, match="campaign.toml"):
+        run_parameters(load_design_config(p), RunSpec("design", "oblique", {}, 1))
+    (camp / "campaign.toml").write_text(
+        "[test.overrides]\n"
+        '"bonds.heterogeneity" = { distribution = "weibull", weibull_modulus = 2.0 }\n'
+        '"interactions.FTB-FTB.static_friction" = 0.1\n'
+        '"simulation.speed_factor" = 40.0\n'
+    )
+    cfg = load_design_config(p)
+    cfg.design.overrides["simulation.speed_factor"] = 20.0  # the study's own wins
+    params = run_parameters(cfg, RunSpec("design", "oblique", {}, 1))
+    assert params["bonds.heterogeneity"] == {"distribution": "weibull", "weibull_modulus": 2.0}
+    assert params["interactions.FTB-FTB.static_friction"] == 0.1
+    assert params["simulation.speed_factor"] == 20.0 and params["bond_radius_mm"] == 1.5
+    # the resolved experiment (the run's hash input) holds the model
+    from demcal.design.runs import resolved_inputs
+
+    exp = resolved_inputs(cfg, RunSpec("design", "oblique", {}, 1))["experiment"]
+    assert exp["bonds"]["heterogeneity"]["weibull_modulus"] == 2.0
 
 
 def test_pareto_front_of_a_hand_made_set():

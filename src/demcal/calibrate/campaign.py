@@ -404,6 +404,12 @@ class Campaign:
             if res.get("ok"):
                 store.mark_done(rid, res["indices"], res.get("curve"), res["wall_time_s"])
                 self.progress.run_finished(stage, labels[rid], True, res["wall_time_s"])
+            elif res.get("retry") is False:  # deterministic: its curve is kept, not run again
+                store.mark_undefined(
+                    rid, res["error"], res["indices"], res.get("curve"), res["wall_time_s"]
+                )
+                log.warning("%s %s failed: %s", stage, labels[rid], res["error"])
+                self.progress.run_finished(stage, labels[rid], False, res["wall_time_s"])
             else:
                 self._failed(
                     stage,

@@ -142,11 +142,19 @@ def _execute(task: RunTask) -> dict[str, Any]:
                     f"the run returned no index {name!r} (it has: {', '.join(sorted(indices))})"
                 )
             value = indices[name]
-            if value is None:
-                raise ValueError(
-                    f"index {name} is undefined for this run (None): the test did not produce "
-                    "it (e.g. no rupture within the travel)"
-                )
+            if value is None:  # a result, not an accident: the same inputs give it again
+                return {
+                    "ok": False,
+                    "retry": False,
+                    "indices": _plain(indices),
+                    "curve": curve,
+                    "wall_time_s": time.perf_counter() - t0,
+                    "error": (
+                        f"ValueError: index {name} is undefined for this run (None): the test "
+                        "did not produce it (e.g. no rupture within the travel); not retried "
+                        "(the same inputs and seed give the same curve, kept in the store)"
+                    ),
+                }
             if not math.isfinite(float(value)):
                 raise FloatingPointError(f"index {name} = {value} (the run diverged)")
         return {

@@ -310,6 +310,21 @@ class Store:
                 ),
             )
 
+    def mark_undefined(
+        self,
+        run_id: int,
+        error: str,
+        indices: dict[str, Any],
+        curve: dict[str, np.ndarray] | None,
+        wall_time_s: float,
+    ) -> None:
+        """Record a run that finished without the index it was run for (e.g. no rupture within
+        the travel): ``failed`` at once, with its indices and curve kept (a retry would give the
+        same curve)."""
+        self.mark_done(run_id, indices, curve, wall_time_s)
+        with self._tx() as db:
+            db.execute("UPDATE runs SET status = 'failed', error = ? WHERE id = ?", (error, run_id))
+
     def mark_failed(self, run_id: int, error: str, *, final: bool) -> None:
         """Record a failed attempt: ``failed`` if no retry is left, else back to ``pending``."""
         with self._tx() as db:

@@ -88,7 +88,8 @@ class DesignSection(_Strict):
 
 class BulbSection(_Strict):
     """``[bulb]``: the calibrated bulb — a campaign folder (its ``summary.json``
-    ``calibrated`` values) and/or explicit ``parameters`` (these win)."""
+    ``calibrated`` values and the model its ``campaign.toml`` ran, ``[test.overrides]``:
+    bond classes, heterogeneity, friction) and/or explicit ``parameters`` (these win)."""
 
     campaign: str | None = None
     parameters: dict[str, float] = Field(default_factory=dict)
@@ -187,6 +188,41 @@ class DesignConfig(_Strict):
         out = list(PAPER_BLADES)
         out += [b for b in self.references.blades if b not in out]
         return out
+
+    def bulb_model(self) -> dict[str, Any]:
+        """The calibrated model's experiment overrides: the ``[test.overrides]`` the campaign
+        ran (its store's recorded config; else the folder's ``campaign.toml``) (e.g. ``bonds.joint``, ``bonds.heterogeneity``,
+        ``interactions.FTB-FTB.static_friction``, the speed factor); {} without a campaign. A
+        bulb calibrated with a weak lobe joint and Weibull strengths is that bulb only with
+        them, so the study runs them too; ``[design.overrides]`` wins where both set a key."""
+        if not self.bulb.campaign:
+            return {}
+        folder = self.path(self.bulb.campaign)
+        db = folder / "campaign.sqlite"
+        if db.is_file():  # the config the campaign ran, as its store recorded it
+            import sqlite3
+
+            con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+            try:
+                row = con.execute("SELECT value FROM meta WHERE key = 'config'").fetchone()
+            finally:
+                con.close()
+            if row is not None:
+                return dict((json.loads(row[0]).get("test") or {}).get("overrides") or {})
+        toml_path = folder / "campaign.toml"
+        if not toml_path.is_file():
+            raise InputFileError(
+                str(toml_path),
+                "no campaign.toml nor campaign.sqlite in the campaign folder (bulb.campaign): "
+                "the model it calibrated is unknown; run the campaign with `demcal run`, or "
+                "give [bulb] parameters and the model in [design.overrides] without "
+                "bulb.campaign",
+            )
+        try:
+            data = tomllib.loads(toml_path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise InputFileError(str(toml_path), f"not valid TOML: {exc}") from None
+        return dict((data.get("test") or {}).get("overrides") or {})
 
     def bulb_parameters(self) -> dict[str, float]:
         """The bulb's parameters: the campaign folder's ``summary.json`` ``calibrated``

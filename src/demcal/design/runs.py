@@ -44,11 +44,13 @@ class RunSpec:
 
 
 def run_parameters(cfg: DesignConfig, spec: RunSpec) -> dict[str, Any]:
-    """The dotted-key changes to the experiment config for ``spec``: the study's overrides,
-    the bulb's parameters, the blade, its geometry (the study's fixed geometry, then the
+    """The dotted-key changes to the experiment config for ``spec``: the calibrated model
+    (the campaign's ``[test.overrides]``), the study's overrides, the bulb's parameters, the
+    blade, its geometry (the study's fixed geometry, then the
     geometry factors; a reference blade keeps the experiment file's), the test factors, the
     stop rule and the packing seed."""
-    params: dict[str, Any] = dict(cfg.design.overrides)
+    params: dict[str, Any] = cfg.bulb_model()
+    params.update(cfg.design.overrides)
     params.update(cfg.bulb_parameters())
     params["test.blade"] = spec.blade
     if spec.role != "reference":  # the reference blades as the experiment file has them
