@@ -10,8 +10,10 @@ Modules: :mod:`~demcal.calibrate.config` (the TOML, validated before anything ru
 :mod:`~demcal.calibrate.store` (SQLite + NPZ curves), :mod:`~demcal.calibrate.executors`
 (local process pool, Dask), :mod:`~demcal.calibrate.evaluate` (one run in a worker),
 :mod:`~demcal.calibrate.resolve` (fully resolved run inputs and their hash),
-:mod:`~demcal.calibrate.stages` (decision rules), :mod:`~demcal.calibrate.campaign` (the
-orchestration). See docs/campaign.md.
+:mod:`~demcal.calibrate.stages` (decision rules), :mod:`~demcal.calibrate.stage` (one module
+per stage of the chain, single- and multi-response), :mod:`~demcal.calibrate.multi` (what the
+multi-response stages share), :mod:`~demcal.calibrate.campaign` (the orchestration). See
+docs/campaign.md.
 """
 
 from demcal.calibrate.campaign import Campaign, Point, build_summary, optimize_to_target
