@@ -191,8 +191,9 @@ class DesignConfig(_Strict):
 
     def bulb_model(self) -> dict[str, Any]:
         """The calibrated model's experiment overrides: the ``[test.overrides]`` the campaign
-        ran (its store's recorded config; else the folder's ``campaign.toml``) (e.g. ``bonds.joint``, ``bonds.heterogeneity``,
-        ``interactions.FTB-FTB.static_friction``, the speed factor); {} without a campaign. A
+        ran (its store's recorded config; else the folder's ``campaign.toml``), e.g.
+        ``bonds.joint``, ``bonds.heterogeneity``, ``interactions.FTB-FTB.static_friction``,
+        the speed factor; {} without a campaign. A
         bulb calibrated with a weak lobe joint and Weibull strengths is that bulb only with
         them, so the study runs them too; ``[design.overrides]`` wins where both set a key."""
         if not self.bulb.campaign:
