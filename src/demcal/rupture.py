@@ -4,7 +4,7 @@ Three criteria live here:
 
 * :func:`first_crack` and :func:`structural_rupture` (issue 24; ``docs/rupture.md``): the
   first fall of at least 1 N and 5 % within 0.5 mm (the texture analyzers' fracturability) and
-  the start of the largest such fall within 1 mm (the specimen's failure), with their
+  the start of the largest fall before the force recovers (the specimen's failure), with their
   thresholds in :class:`DropThresholds`, applied alike by :func:`rupture_indices`;
 * :func:`first_rupture`, the older criterion behind ``rupture_force_N`` (kept as it is: the
   Design-Expert reproduction and the single-response examples rest on it), described below.
@@ -98,9 +98,11 @@ class DropThresholds:
     * ``crack_window_m = 0.5e-3``: the fall must happen within 0.5 mm of travel (half the
       reference bulb's 1 mm sphere radius, 2 % of its height): a crack is sudden, a slow
       decline over millimetres is not one;
-    * ``rupture_window_m = 1.0e-3``: the structural rupture's fall is measured over 1 mm (the
-      window of the issue-24 probes, and of ``rupture_force_N``), long enough to take in the
-      whole fall of a failing bulb, which a 0.5 mm window cuts short;
+    * ``rupture_window_m = None``: the structural rupture's fall is measured to the lowest
+      force before the force climbs back above its start, however far that is: the whole loss
+      of load of the failing specimen. A 1 mm window (the issue-24 probes') cut the split of the
+      calibrated bulb short (its force falls from 47 N to 6 N over 3.5 mm) and let a later,
+      lower collapse win in three of six runs (docs/rupture.md, "Why no window");
     * ``rupture_min_drop_N = 1.0``, ``rupture_min_drop_fraction = 0.05``: the same floor as a
       crack, so that noise and wiggles that are no crack are no rupture either; a monotone
       curve has neither.
@@ -111,7 +113,7 @@ class DropThresholds:
     crack_window_m: float = 0.5e-3
     rupture_min_drop_N: float = 1.0
     rupture_min_drop_fraction: float = 0.05
-    rupture_window_m: float = 1.0e-3
+    rupture_window_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -272,34 +274,68 @@ def first_crack(
     return _as_drop(xs, f, hits[0]) if hits else None
 
 
+def _next_higher(f: np.ndarray) -> np.ndarray:
+    """For every sample i the first later sample whose force exceeds ``f[i]`` (``f.size`` when
+    none): a monotone stack, O(n)."""
+    out = np.full(f.size, f.size, dtype=np.int64)
+    stack: list[int] = []
+    for j, v in enumerate(f.tolist()):
+        while stack and f[stack[-1]] < v:
+            out[stack.pop()] = j
+        stack.append(j)
+    return out
+
+
 def structural_rupture(
     x: ArrayLike,
     force: ArrayLike,
     *,
-    window: float,
+    window: float | None = None,
     min_drop_N: float = 1.0,
     min_drop_fraction: float = 0.05,
     trigger_force_N: float = DEFAULT_TRIGGER_FORCE_N,
 ) -> ForceDrop | None:
     """The **structural rupture** (the specimen's failure): the start of the largest fall.
 
-    Of all samples whose fall counts (the definition of :func:`first_crack` with this
-    ``window``, default 1 mm, and these thresholds), the one with the largest ``drop_N`` (in N,
-    not relative); on equal drops (to the last bit) the earliest. Where the fall is over within
-    the window (a sudden failure) that sample is the peak before it; where the force takes
-    longer than the window to fall, it is where the steepest window's worth of the fall starts,
-    which may lie a little below and after the peak (``docs/rupture.md``). ``None`` when no
-    fall counts, e.g. a monotone curve or one whose maximum is the end of the stroke
+    The fall of sample i is ``F_i`` minus the lowest force after it and before the force rises
+    above ``F_i`` again — with ``window=None`` (the default) however much travel that takes,
+    else within ``window`` of further x. Of all samples (on the loading branch, ``F_i >=
+    trigger_force_N``) whose fall is at least ``min_drop_N`` **and** ``min_drop_fraction ·
+    F_i``, the one with the largest fall in N; on equal falls (to the last bit) the earliest.
+    Without a window that is the peak from which the force loses the most before it recovers:
+    the split of a brittle bulb, however slowly the force then falls at a given speed factor.
+    With a window, where the force takes longer than the window to fall, it is where the
+    steepest window's worth of the fall starts (``docs/rupture.md``). ``None`` when no fall
+    counts, e.g. a monotone curve or one whose maximum is the end of the stroke
     (:func:`no_drop_reason`: ``"end_of_stroke_maximum"``) — that maximum is not a rupture.
     """
-    _check_drop_args(window, min_drop_N, min_drop_fraction)
+    if window is not None:
+        _check_drop_args(window, min_drop_N, min_drop_fraction)
+        xs = np.asarray(x, dtype=np.float64).ravel()
+        travel, f = _loading_branch(xs, force)
+        hits = _falls(travel, f, window, min_drop_N, min_drop_fraction, trigger_force_N, False)
+        if not hits:
+            return None
+        best = max(range(len(hits)), key=lambda k: (hits[k][1], -k))
+        return _as_drop(xs, f, hits[best])
+    _check_drop_args(1.0, min_drop_N, min_drop_fraction)
     xs = np.asarray(x, dtype=np.float64).ravel()
-    travel, f = _loading_branch(xs, force)
-    hits = _falls(travel, f, window, min_drop_N, min_drop_fraction, trigger_force_N, False)
-    if not hits:
+    _, f = _loading_branch(xs, force)
+    if f.size < 2:
         return None
-    best = max(range(len(hits)), key=lambda k: (hits[k][1], -k))
-    return _as_drop(xs, f, hits[best])
+    nxt = _next_higher(f)
+    cand = np.flatnonzero((f >= trigger_force_N) & (nxt > np.arange(f.size) + 1))
+    if cand.size == 0:
+        return None
+    low = _range_reduce(f, cand + 1, nxt[cand], np.minimum)
+    drop = f[cand] - low
+    ok = (drop > 0.0) & (drop >= min_drop_N) & (drop >= min_drop_fraction * f[cand])
+    if not np.any(ok):
+        return None
+    k = int(np.argmax(np.where(ok, drop, -np.inf)))  # the first of equal largest falls
+    i = int(cand[k])
+    j = i + 1 + int(np.argmin(f[i + 1 : nxt[i]]))
+    return _as_drop(xs, f, (i, float(drop[k]), j))
 
 
 def no_drop_reason(
@@ -350,7 +386,8 @@ def rupture_indices(
     th = DropThresholds() if thresholds is None else thresholds
     if not travel_unit_m > 0.0:
         raise ParameterError("travel_unit_m", travel_unit_m, "> 0")
-    wc, wr = th.crack_window_m / travel_unit_m, th.rupture_window_m / travel_unit_m
+    wc = th.crack_window_m / travel_unit_m
+    wr = None if th.rupture_window_m is None else th.rupture_window_m / travel_unit_m
     crack = first_crack(
         travel,
         force,
@@ -373,4 +410,5 @@ def rupture_indices(
             return None
         return no_drop_reason(travel, force, window=window, trigger_force_N=trigger_force_N)
 
-    return RuptureIndices(crack, reason(crack, wc), rupture, reason(rupture, wr))
+    # without a window, a maximum within the crack window of the stroke's end is its end
+    return RuptureIndices(crack, reason(crack, wc), rupture, reason(rupture, wr or wc))

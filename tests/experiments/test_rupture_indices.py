@@ -178,7 +178,32 @@ def test_thresholds_pass_through_the_indices():
     strict = DropThresholds(crack_min_drop_fraction=0.2)
     res = ix.compression_indices(Z, f, thresholds=strict)
     assert res["first_crack_force_N"] == 45.0  # the 10 % drop at 30 N no longer counts
-    assert DropThresholds() == DropThresholds(1.0, 0.05, 0.5e-3, 1.0, 0.05, 1.0e-3)
+    assert DropThresholds() == DropThresholds(1.0, 0.05, 0.5e-3, 1.0, 0.05, None)
+
+
+def test_structural_rupture_without_a_window_is_the_largest_loss_before_recovery():
+    # the calibrated bulb's shape (docs/rupture.md, "Why no window"): a split at 2 mm whose
+    # force falls from 47 N to 6 N over 3 mm, then a second, lower peak at 7.5 mm that falls
+    # 22 N within 1 mm. The whole loss of the split is 41 N; its steepest 1 mm only 13.7 N.
+    f = curve([0, 2, 5, 7.5, 8.5, 10], [0, 47, 6, 44, 22, 24])
+    rup = structural_rupture(Z, f)
+    assert rup.force_N == pytest.approx(47.0) and rup.position == pytest.approx(2e-3)
+    assert rup.drop_N == pytest.approx(41.0) and rup.low_index == at(5.0)
+    late = structural_rupture(Z, f, window=MM)  # the 1 mm window picks the later collapse
+    assert late.force_N == pytest.approx(44.0) and late.drop_N == pytest.approx(22.0)
+    ri = rupture_indices(Z, f)
+    assert ri.structural_rupture.index == rup.index
+    # a monotone curve and an end-of-stroke maximum still have none, with the reason
+    mono = curve([0, 10], [0, 80])
+    ri = rupture_indices(Z, mono)
+    assert ri.structural_rupture is None
+    assert ri.structural_rupture_reason == "end_of_stroke_maximum"
+    # a fall below the floors (1 N and 5 %) is not one: 100 N -> 96 N
+    assert structural_rupture(Z, curve([0, 5, 8, 10], [0, 100, 96, 99])) is None
+    # the earliest of equal falls; the windowless index is the same in mm as in m
+    twin = curve([0, 2, 3, 5, 6, 10], [0, 30, 10, 30, 10, 12])
+    assert structural_rupture(Z, twin).index == at(2.0)
+    assert structural_rupture(Z / MM, twin).index == at(2.0)
 
 
 def _fake(indices):

@@ -86,14 +86,22 @@ def test_where_the_indices_land_on_the_stored_curves():
     assert ind["distance_at_structural_rupture_mm"] == ind["distance_at_first_crack_mm"]
     assert ind["structural_rupture_drop_N"] == pytest.approx(418.03 - c01.force_N[top + 12 :].min())
     # the synthetic flat-blade shear: the crack is the maximum (37.51 N at 11.80 mm); after a
-    # dip the force recovers to 37.45 N at 12.00 mm and then falls to 9.5 N at once and further
-    # within the next millimetre: that largest fall is the structural rupture
+    # dip the force recovers to 37.45 N at 12.00 mm, never above the maximum, and then falls to
+    # 0.21 N: the whole loss from the maximum, 37.3 N, is the structural rupture (a 1 mm window
+    # would start it at the recovered 37.45 N instead)
     sh = curve_indices(read_curve(SHEAR, curve_format("tms-pro")), x="distance")
     assert sh["first_crack_force_N"] == 37.51
     assert sh["distance_at_first_crack_mm"] == pytest.approx(11.8, abs=1e-9)
-    assert sh["structural_rupture_force_N"] == 37.45
-    assert sh["distance_at_structural_rupture_mm"] == pytest.approx(12.0, abs=1e-9)
+    assert sh["structural_rupture_force_N"] == 37.51
+    assert sh["distance_at_structural_rupture_mm"] == pytest.approx(11.8, abs=1e-9)
+    assert sh["structural_rupture_drop_N"] == pytest.approx(37.3, abs=1e-9)
     assert sh["structural_rupture_drop_N"] > sh["first_crack_drop_N"] > 28.0
+    windowed = curve_indices(
+        read_curve(SHEAR, curve_format("tms-pro")),
+        x="distance",
+        drop_thresholds={"rupture_window_m": 1e-3},
+    )
+    assert windowed["structural_rupture_force_N"] == 37.45
     # the LAMMPS reference compression (unbreakable bonds, 2 mm): elastic to the end, no index
     a = np.loadtxt(LAMMPS, delimiter=",", skiprows=1)
     res = ix.compression_indices(a[:, 2], a[:, 3])

@@ -29,7 +29,8 @@ them; they are restated in ``docs/experiments.md``):
   :func:`demcal.rupture.structural_rupture`, defined in ``docs/rupture.md``; thresholds
   :class:`demcal.rupture.DropThresholds`) — the first sample from which the force falls by at
   least 1 N and 5 % within 0.5 mm before rising above it again (the texture analyzer's
-  fracturability), and the start of the largest such fall within 1 mm (the specimen's failure).
+  fracturability), and the start of the largest fall before the force recovers, however long
+  it takes (the specimen's failure).
   Keys ``first_crack_*`` and ``structural_rupture_*`` (force, displacement, drop in N and as a
   fraction, and ``*_reason`` when undefined); ``rupture_force_N`` above is kept unchanged.
 * **Deformation at rupture** — ``z_rupture − z_trigger`` (m).

@@ -191,18 +191,33 @@ def curves_figure(
     measured_curves: Sequence[tuple[str, dict[str, np.ndarray]]] = (),
     measured_values: Mapping[str, float] | None = None,
     title: str = "",
+    marks: Sequence[tuple[float, float] | None] | None = None,
+    mark_label: str = "",
 ) -> bytes:
     """Figs. 13/15/17: force against tool travel (mm, from each curve's trigger point, 0.049 N)
     of the simulated runs and of the measured curves when the config names them (measured
-    indices as dashed lines). Curves are dicts with ``force_N`` and ``displacement_m`` (m); a
-    curve without displacement is drawn against time from its first sample (s) — time at a speed
-    factor k is not the lab's time, so travel is the abscissa whenever it is known."""
+    indices as dashed lines). ``marks``: per simulated curve, where its index lands (absolute
+    displacement in m, force in N), drawn as a square on the curve. Curves are dicts with
+    ``force_N`` and ``displacement_m`` (m); a curve without displacement is drawn against time
+    from its first sample (s) — time at a speed factor k is not the lab's time, so travel is
+    the abscissa whenever it is known."""
     fig, ax = plt.subplots(figsize=(7.0, 4.0))
     all_travel = True
     for i, (label, cv) in enumerate(curves):
         x, ok = _travel_mm(cv)
         all_travel &= ok
         ax.plot(x, cv["force_N"], color=f"C{i}", label=f"simulated: {label}")
+        m = marks[i] if marks and i < len(marks) else None
+        if m is not None and ok:
+            f = np.asarray(cv["force_N"], float)
+            d = np.asarray(cv["displacement_m"], float)
+            hit = np.flatnonzero(f >= TRIGGER_N)
+            xm = (m[0] - d[hit[0] if hit.size else 0]) * 1e3
+            ax.plot(
+                xm, m[1], "s", color=f"C{i}", ms=7, mec="k",
+                label=f"{mark_label or 'index'}: {m[1]:.3g} N at {xm:.2f} mm" if mark_label
+                else None,
+            )  # fmt: skip
     for i, (label, cv) in enumerate(measured_curves):
         if "band_low" in cv:  # a trial set: min-max band and mean, aligned at the onset
             n = int(cv["n_trials"])

@@ -198,11 +198,12 @@ def write_section(doc: Any, data: Any) -> None:
             if x.test == r["test"]
             and (labels is None and x.label.startswith("confirm") or labels and x.label in labels)
         ]
-        cs = []
+        cs, marks = [], []
         for x in sl:
             cv = res.load_curve(x.run)
             if cv and "force_N" in cv:
                 cs.append((f"{r['test']} seed {x.run.seed}", cv))
+                marks.append(_index_mark(x.run.indices or {}, r["index"]))
         if not cs:
             continue
         mc = [(r["test"], measured_curves[r["test"]])] if r["test"] in measured_curves else []
@@ -211,4 +212,27 @@ def write_section(doc: Any, data: Any) -> None:
             f"{r['name']}: force against tool travel of the confirmation runs "
             f"({r['test']}, {r['index']} measured {r['measured']:g})"
         )
-        doc.figure(f"fig_response_{i + 1}", figs.curves_figure(cs, mc, mv, cap), cap)
+        cap += "; ■ where the index lands on each curve"
+        fig = figs.curves_figure(cs, mc, mv, cap.split(";")[0], marks, r["index"])
+        doc.figure(f"fig_response_{i + 1}", fig, cap)
+
+
+#: where an index lies on its curve: the key of its displacement (m) among the run's indices
+INDEX_POSITION = {
+    "structural_rupture_force_N": "structural_rupture_displacement_m",
+    "first_crack_force_N": "first_crack_displacement_m",
+    "rupture_force_N": "rupture_displacement_m",
+    "max_force_N": "peak_displacement_m",
+}
+
+
+def _index_mark(indices: dict, index: str) -> tuple[float, float] | None:
+    """(displacement m, force N) of ``index`` on its run's curve, None when unknown."""
+    key = INDEX_POSITION.get(index)
+    v, d = indices.get(index), indices.get(key) if key else None
+    if v is None or d is None:
+        return None
+    try:
+        return float(d), float(v)
+    except (TypeError, ValueError):
+        return None
