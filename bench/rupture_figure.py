@@ -36,7 +36,7 @@ def _sim(run: Path) -> tuple[np.ndarray, np.ndarray]:
 def _panel(ax, title: str, x_m: np.ndarray, f: np.ndarray) -> None:
     ax.plot(x_m * 1e3, f, lw=0.8, color="0.3")
     fc = first_crack(x_m, f, window=0.5e-3)
-    sr = structural_rupture(x_m, f, window=1e-3)
+    sr = structural_rupture(x_m, f)
     if fc:
         ax.plot(fc.position * 1e3, fc.force_N, "v", color="C0", ms=8,
                 label=f"first crack {fc.force_N:.1f} N @ {fc.position * 1e3:.2f} mm")  # fmt: skip

@@ -36,7 +36,7 @@ def indices(run: str) -> dict:
     """Max, first crack and structural rupture (N, mm) of one run's curve."""
     x, f = read_curve(run)
     fc = first_crack(x, f, window=0.5e-3)
-    sr = structural_rupture(x, f, window=1e-3)
+    sr = structural_rupture(x, f)
     s = json.load(open(f"{run}/summary.json"))
     i = s["indices"]
     k = int(np.argmax(f))
