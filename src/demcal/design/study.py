@@ -219,6 +219,7 @@ def run_study(
         "demcal_version": __version__,
         "blade_family": cfg.design.blade,
         "bulb_parameters": cfg.bulb_parameters(),
+        "bulb_model": cfg.bulb_model(),  # the campaign's [test.overrides] the runs carried
         "factors": {n: {"low": lo, "high": hi} for n, (lo, hi) in factors.items()},
         "design": {
             "kind": cfg.design.kind,
