@@ -116,6 +116,14 @@ def test_bayesian_route_campaign(tmp_path):
     # runs: each point runs both tests; plus 3 draws x 3 validation tests
     assert s["runs_total"] == 2 * b["runs"] + 9 - _shared(out)
     assert s["runs_by_method"]["chain"] == 0
+    # the posterior's convergence in the summary: split R-hat per factor (below RHAT_MAX when
+    # converged) and the effective sample size
+    from demcal.doe.bayes.sampler import RHAT_MAX
+
+    mc = s["mcmc"]
+    assert set(mc["rhat"]) == {X2, X6} and mc["rhat_max"] == max(mc["rhat"].values())
+    assert mc["converged"] is (mc["rhat_max"] < RHAT_MAX)
+    assert 0 < mc["effective_samples"] <= mc["samples"] * mc["ensembles"]
     assert json.loads((out / "summary.json").read_text())["posterior"] == s["posterior"]
     # resume: the loop replays from the store and simulates nothing new
     s2 = Campaign(cfg, out).run()

@@ -173,7 +173,7 @@ def test_swept_region_excludes_spheres_beside_and_below():
         [
             [0.0, 0.0, -2 * MM],  # ahead of the edge
             [0.0, 0.0, -9 * MM],  # below the final edge (at -5 mm) by more than R
-            [1.0 * MM, 0.0, 3 * MM],  # beside the blade face, above the edge
+            [0.9 * MM, 0.0, 3 * MM],  # against the blade face (within R), above the edge
             [3.0 * MM, 0.0, -2 * MM],  # off to the side, clear of the thickness
         ]
     )
@@ -181,6 +181,19 @@ def test_swept_region_excludes_spheres_beside_and_below():
         centres, np.full(4, 0.5 * MM), prof, g.length / 2, g.x_range, (0, 0), 0, 5 * MM
     )
     assert mask.tolist() == [True, False, False, False]
+    # the whole blade's region (edge to top, 30 mm): the sphere against the face counts too
+    body = swept_mask(
+        centres,
+        np.full(4, 0.5 * MM),
+        prof,
+        g.length / 2,
+        g.x_range,
+        (0, 0),
+        0,
+        5 * MM,
+        body_height=30 * MM,
+    )
+    assert body.tolist() == [True, False, True, False]
 
 
 def test_slotted_platform_leaves_the_blade_plane_open():

@@ -305,7 +305,8 @@ def bayes_summary(
 ) -> dict[str, Any]:
     """The keys ``summary.json`` gains from the route: ``method``, ``posterior`` (factor ->
     mean, q025, q975, sd, constrained), ``predictive`` (validation test -> mean, q025, q975,
-    measured), ``bayesian`` (runs, stop reason, point estimate, confirmation), ``runs_by_method``;
+    measured), ``bayesian`` (runs, stop reason, point estimate, confirmation), ``mcmc`` (split
+    R-hat per factor and its maximum, effective samples, converged, acceptance), ``runs_by_method``;
     for ``method = "bayesian"`` also ``calibrated``, ``intervals`` (the 95 % credible
     intervals), ``simulated_N``, ``relative_error``,
     ``validation``, ``target_reached`` from the route (its confirmation within the noise), and
@@ -339,6 +340,20 @@ def bayes_summary(
         "fitted_predictive": d.get("fitted_predictive"),
         "unconstrained": [f for f, v in (d.get("posterior") or {}).items() if not v["constrained"]],
     }
+    mc = d.get("mcmc") or {}
+    if mc:  # the final posterior's convergence: split R-hat per factor over the ensembles, ESS
+        rh = mc.get("rhat")
+        out["mcmc"] = {
+            "rhat": dict(zip(d.get("factors") or [], rh)) if rh is not None else None,
+            "rhat_max": mc.get("rhat_max"),
+            "effective_samples": mc.get("effective_samples"),
+            "converged": mc.get("converged"),
+            "acceptance": mc.get("acceptance"),
+            "autocorr_time_max": mc.get("autocorr_time_max"),
+            "walkers": mc.get("walkers"),
+            "ensembles": mc.get("ensembles"),
+            "samples": mc.get("samples"),
+        }
     ident = d.get("identifiability")
     if ident:
         out["bayesian"]["identifiability"] = ident

@@ -111,7 +111,13 @@ class ShearTest(VirtualTest):
             def h(y: np.ndarray) -> np.ndarray:
                 return tools.edge_height(blade, y, g) - z_min
 
-            return {"h": h, "half_length": g.length / 2, "x_range": g.x_range, "geometry": g}
+            return {
+                "h": h,
+                "half_length": g.length / 2,
+                "x_range": g.x_range,
+                "geometry": g,
+                "body_m": float(v[:, 2].max() - v[:, 2].min()),  # edge to top (m)
+            }
         z0 = float(v[:, 2].min())
         y_lo, y_hi = float(v[:, 1].min()), float(v[:, 1].max())
         edges = np.linspace(y_lo, y_hi, 51)
@@ -132,6 +138,7 @@ class ShearTest(VirtualTest):
             "x_range": (float(v[:, 0].min()), float(v[:, 0].max())),
             "geometry": None,
             "y_centre": c,
+            "body_m": float(v[:, 2].max()) - z0,
         }
 
     def edge_span(self, spec: Any, tool: Any) -> tuple[float, float]:
@@ -303,9 +310,11 @@ class ShearTest(VirtualTest):
 
     def stroke_done(self, sim: Any, t_phase: float) -> bool:
         """``stop_after_break``: True once (1) the force on the blade, ``|F|``, is below
-        ``trigger_force_N`` and (2) no sphere can meet the edge before the end of the stroke:
-        none lies in the region the edge still sweeps (:func:`demcal.tools.kinematics.
-        swept_mask`) even with its radius grown by its reach ``|v_i| τ`` at its present speed
+        ``trigger_force_N`` and (2) no sphere can meet the blade before the end of the stroke:
+        none lies in the region the blade, edge to top, still sweeps (:func:`demcal.tools.
+        kinematics.swept_mask` with ``body_height``; a loose sphere leaning on a face would
+        put force on the blade after the stop, which the zero tail leaves out) even with its
+        radius grown by its reach ``|v_i| τ`` at its present speed
         over the remaining stroke time ``τ = (d_end − d) / v`` — the specimen is at rest
         relative to what is left of the stroke. (A kinetic-energy threshold does not work: the
         loose spheres of a cut keep ~10³ times the settling tolerance, docs/blades.md.)"""
@@ -337,6 +346,7 @@ class ShearTest(VirtualTest):
             d,
             travel,
             self._plan["xi"],
+            body_height=float(prof.get("body_m", 0.0)),
         )
         return not bool(np.any(ahead))
 

@@ -83,6 +83,7 @@ def swept_mask(
     d_end: float,
     slice_push_ratio: float = 0.0,
     samples: int = 257,
+    body_height: float = 0.0,
 ) -> np.ndarray:
     """Which spheres lie in the region the blade's edge still sweeps (boolean mask).
 
@@ -99,7 +100,9 @@ def swept_mask(
     ``min Z ≤ z + R`` (Z is continuous in d, so its range over the stroke is an interval).
     A sphere beside the blade (above the edge, against a face) or below the edge's final
     position is not in it. The edge line stands for the whole bevel: conservative (a sphere
-    under a bevel face counts as ahead)."""
+    under a bevel face counts as ahead). With ``body_height`` H > 0 (m) the region is the one the
+    whole blade still sweeps, edge to top, ``Z ≤ z' ≤ Z + H``: a sphere against a face counts
+    too (``max Z + H ≥ z − R``)."""
     c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
     r = np.asarray(radii, dtype=np.float64).reshape(-1)
     if c.shape[0] != r.shape[0]:
@@ -122,5 +125,5 @@ def swept_mask(
     zed = z0 - d[None, :] + h
     zmax = np.where(covered, zed, -np.inf).max(axis=1)
     zmin = np.where(covered, zed, np.inf).min(axis=1)
-    out[idx] = (zmax >= z[idx] - r[idx]) & (zmin <= z[idx] + r[idx])
+    out[idx] = (zmax + float(body_height) >= z[idx] - r[idx]) & (zmin <= z[idx] + r[idx])
     return out
