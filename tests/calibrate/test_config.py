@@ -141,10 +141,11 @@ def test_examples_parse(name):
     assert path.is_file(), path
     cfg = load_campaign_config(path)
     assert cfg.test.target_N == 37.6
-    # the main job calibrates x2...x5 on two responses (x1, x6 as its experiment files give
-    # them: docs/mechanism.md); the others all six
+    # the main job calibrates x2, x4, x5 on two responses (x1, x3, x6 as its experiment files
+    # give them: docs/mechanism.md); the others all six
     if name == "ftb_calibration.toml":
-        assert cfg.factor_names == list(PAPER_RANGES)[1:5]
+        x = list(PAPER_RANGES)
+        assert cfg.factor_names == [x[1], x[3], x[4]]
         assert [r.measured for r in cfg.responses] == [37.6, 40.61]
     else:
         assert cfg.factor_names == list(PAPER_RANGES)
@@ -153,6 +154,14 @@ def test_examples_parse(name):
         lo, hi = PAPER_RANGES[f]
         if f in STRENGTHS and not replication:
             continue  # set where bonds can break (checked below)
+        if name == "ftb_calibration.toml":
+            # the main job's S_n: inside Table 2's range, narrowed (stiffer bonds shorten the
+            # step; docs/mechanism.md), its levels inside it, the base level Table 3's 1e8
+            fc = cfg.factors[f]
+            assert lo <= fc.low < fc.high <= hi and (fc.low, fc.high) != (lo, hi)
+            assert all(fc.low <= v <= fc.high for v in fc.levels)
+            assert fc.base == PAPER_LEVELS[f][2]
+            continue
         assert (cfg.factors[f].low, cfg.factors[f].high) == (lo, hi)
         assert set(cfg.factors[f].levels) <= set(PAPER_LEVELS[f])
         assert cfg.factors[f].base == PAPER_LEVELS[f][2]  # Table 3 level 3
