@@ -57,6 +57,25 @@ def _design_size(cfg: CampaignConfig) -> tuple[int, int]:
     return edges, nc
 
 
+def _bracket_setup(c: Any, decisions: dict[str, Any]) -> tuple[Any, ...]:
+    """The design's bracket, shared by both chains: the user's or the steepest-ascent path's,
+    where it came from, its factors, their (low, high) and the centre points (at least the
+    campaign's replicates when it replicates at the centre)."""
+    bb = c.stages.box_behnken
+    if bb.bracket is not None:
+        bracket = {f: [float(v[0]), float(v[1])] for f, v in bb.bracket.items()}
+        src = "given by hand"
+    else:
+        bracket = decisions["steepest_ascent"]["bracket"]
+        src = "from the steepest-ascent path"
+    names = factor_order(bracket)
+    fac = {f: (bracket[f][0], bracket[f][1]) for f in names}
+    nc = bb.center_points
+    if "center" in c.campaign.replicate_at:
+        nc = max(nc, c.campaign.replicates)
+    return bracket, src, names, fac, nc
+
+
 class BoxBehnken(Stage):
     """One response: the design over the bracket, its fit (kept for the optimisation)."""
 
@@ -77,17 +96,7 @@ class BoxBehnken(Stage):
     def decide(self, ctx: Campaign) -> dict[str, Any]:
         c = ctx.cfg
         bb = c.stages.box_behnken
-        if bb.bracket is not None:
-            bracket = {f: [float(v[0]), float(v[1])] for f, v in bb.bracket.items()}
-            src = "given by hand"
-        else:
-            bracket = ctx.decisions["steepest_ascent"]["bracket"]
-            src = "from the steepest-ascent path"
-        names = factor_order(bracket)
-        fac = {f: (bracket[f][0], bracket[f][1]) for f in names}
-        nc = bb.center_points
-        if "center" in c.campaign.replicate_at:
-            nc = max(nc, c.campaign.replicates)
+        bracket, src, names, fac, nc = _bracket_setup(c, ctx.decisions)
         k = len(names)
         kind, coded = rsm_design(fac)
         edges = coded.shape[0]
@@ -151,17 +160,7 @@ class MultiBoxBehnken(BoxBehnken):
         camp, ch = ctx, self.chain
         c = ch.cfg
         bb = c.stages.box_behnken
-        if bb.bracket is not None:
-            bracket = {f: [float(v[0]), float(v[1])] for f, v in bb.bracket.items()}
-            src = "given by hand"
-        else:
-            bracket = camp.decisions["steepest_ascent"]["bracket"]
-            src = "from the steepest-ascent path"
-        names = factor_order(bracket)
-        fac = {f: (bracket[f][0], bracket[f][1]) for f in names}
-        nc = bb.center_points
-        if "center" in c.campaign.replicate_at:
-            nc = max(nc, c.campaign.replicates)
+        bracket, src, names, fac, nc = _bracket_setup(c, camp.decisions)
         kind, coded = rsm_design(fac)
         edges = coded.shape[0]
         centre = {f: 0.5 * (bracket[f][0] + bracket[f][1]) for f in names}

@@ -25,6 +25,27 @@ if TYPE_CHECKING:
     from demcal.calibrate.multi import MultiChain
 
 
+def _path_setup(c: Any, decisions: dict[str, Any]) -> tuple[Any, ...]:
+    """The path's factors and start, shared by both chains: the screening decision, the
+    factors (the user's, else the significant ones), their levels, :class:`Factor` objects and
+    the start (the user's, else the screening centre, else the base point)."""
+    from demcal.doe.designs import Factor
+
+    sa = c.stages.steepest_ascent
+    scr = decisions.get("screening", {})
+    names = sa.factors or scr.get("significant") or c.stages.screening.significant
+    names = factor_order(names)
+    lv = scr.get("levels") or {f: [c.factors[f].low, c.factors[f].high] for f in names}
+    factors = [Factor(f, lv[f][0], lv[f][1]) for f in names]
+    if sa.start is not None:
+        start = {f: float(sa.start.get(f, 0.5 * (lv[f][0] + lv[f][1]))) for f in names}
+    elif scr.get("centre"):
+        start = {f: float(scr["centre"][f]) for f in names}
+    else:
+        start = {f: float(c.factors[f].base) for f in names}
+    return scr, names, lv, factors, start
+
+
 class SteepestAscent(Stage):
     """One response: the path, the step that passes the target, the bracket."""
 
@@ -41,21 +62,11 @@ class SteepestAscent(Stage):
         return sa.max_steps + 1 if sa.enabled else None
 
     def decide(self, ctx: Campaign) -> dict[str, Any]:
-        from demcal.doe.designs import Factor, steepest_path
+        from demcal.doe.designs import steepest_path
 
         c = ctx.cfg
         sa = c.stages.steepest_ascent
-        scr = ctx.decisions.get("screening", {})
-        names = sa.factors or scr.get("significant") or c.stages.screening.significant
-        names = factor_order(names)
-        lv = scr.get("levels") or {f: [c.factors[f].low, c.factors[f].high] for f in names}
-        factors = [Factor(f, lv[f][0], lv[f][1]) for f in names]
-        if sa.start is not None:
-            start = {f: float(sa.start.get(f, 0.5 * (lv[f][0] + lv[f][1]))) for f in names}
-        elif scr.get("centre"):
-            start = {f: float(scr["centre"][f]) for f in names}
-        else:
-            start = {f: float(c.factors[f].base) for f in names}
+        scr, names, lv, factors, start = _path_setup(c, ctx.decisions)
         seed = c.campaign.seed
         ys: dict[int, float | None] = {}
         pts_at: dict[int, dict[str, float]] = {}
@@ -170,21 +181,11 @@ class MultiSteepestAscent(SteepestAscent):
 
     def decide(self, ctx: Campaign) -> dict[str, Any]:
         camp, ch = ctx, self.chain
-        from demcal.doe.designs import Factor, steepest_path
+        from demcal.doe.designs import steepest_path
 
         c = ch.cfg
         sa = c.stages.steepest_ascent
-        scr = camp.decisions.get("screening", {})
-        names = sa.factors or scr.get("significant") or c.stages.screening.significant
-        names = factor_order(names)
-        lv = scr.get("levels") or {f: [c.factors[f].low, c.factors[f].high] for f in names}
-        factors = [Factor(f, lv[f][0], lv[f][1]) for f in names]
-        if sa.start is not None:
-            start = {f: float(sa.start.get(f, 0.5 * (lv[f][0] + lv[f][1]))) for f in names}
-        elif scr.get("centre"):
-            start = {f: float(scr["centre"][f]) for f in names}
-        else:
-            start = {f: float(c.factors[f].base) for f in names}
+        scr, names, lv, factors, start = _path_setup(c, camp.decisions)
         seed = c.campaign.seed
         Ys: dict[int, np.ndarray] = {}
         pts_at: dict[int, dict[str, float]] = {}
