@@ -398,6 +398,31 @@ def test_cli_run_prints_every_response_and_exits_3_when_one_is_missed(tmp_path, 
     assert "responses" in json.dumps(st)
 
 
+def test_demcal_report_reads_a_multi_response_folder_again(tmp_path, capsys):
+    # bug: `demcal report DIR` re-validated the store's recorded config as if it were a TOML
+    # and refused its normalised keys (responses[0].measured, test.target_N filled from the
+    # primary response): the README's `demcal report runs/ftb_calibration` failed
+    from demcal.calibrate.config import campaign_config_from_stored
+    from demcal.cli import main
+
+    from .conftest import write_toml
+
+    toml = write_toml(tmp_path / "c.toml", multi_config(comp_measured=150.0))
+    out = tmp_path / "out"
+    main(["run", str(toml), "--out", str(out), "--workers", "2", "--no-report"])
+    with Store(out, create=False) as st:
+        stored = st.get_meta("config")
+    again = campaign_config_from_stored(stored)
+    first = campaign_config_from_dict(multi_config(comp_measured=150.0), HERE)
+    a, b = json.loads(again.canonical_json()), json.loads(first.canonical_json())
+    a.pop("base_dir"), b.pop("base_dir")
+    assert a == b  # the same config, key for key
+    capsys.readouterr()
+    assert main(["report", str(out)]) == 0
+    assert "report:" in capsys.readouterr().out
+    assert (out / "report" / "report.md").is_file()
+
+
 def test_the_quick_multi_example_loads_and_resolves_every_test():
     from demcal.calibrate import load_campaign_config
     from demcal.calibrate.resolve import Resolver

@@ -1008,6 +1008,49 @@ def campaign_config_from_dict(data: dict[str, Any], base_dir: str | Path = ".") 
         raise _pydantic_to_parameter_error(exc) from None
 
 
+#: ``[test]`` keys the loader fills from the primary response (``_check_responses``)
+_FILLED_FROM_PRIMARY = (
+    "target_N",
+    "target_std_error_N",
+    "target_tolerance_percent",
+    "index",
+    "blade",
+)
+
+
+def campaign_config_from_stored(data: dict[str, Any]) -> CampaignConfig:
+    """The config a campaign store recorded (``CampaignConfig.model_dump``, the store's meta
+    ``config``), validated again: the loader's normalisations are undone first, so that what
+    was accepted once is accepted again. Each response's ``measured``, ``sd``, ``std_error``
+    go back to their unit keys (``measured_N``, ...), and the ``[test]`` keys filled from the
+    primary response are dropped. ``base_dir`` (recorded) is the folder relative paths start
+    from."""
+    d = json.loads(json.dumps(data))  # a deep copy of plain JSON
+    base_dir = d.pop("base_dir", ".")
+    rs = d.get("responses")
+    if isinstance(rs, list) and rs:
+        out = []
+        for r in rs:
+            r = dict(r)
+            sfx = (
+                f"_{index_unit(str(r.get('index', '')))}"
+                if index_unit(str(r.get("index", "")))
+                else ""
+            )
+            for stem in ("measured", "sd", "std_error"):
+                if stem in r:
+                    v = r.pop(stem)
+                    if v is not None:
+                        r[stem + sfx] = v
+            out.append({k: v for k, v in r.items() if v is not None or k == "blade"})
+        d["responses"] = out
+        t = dict(d.get("test") or {})
+        for k in _FILLED_FROM_PRIMARY:
+            t.pop(k, None)
+        d["test"] = t
+    return campaign_config_from_dict(d, base_dir)
+
+
 def load_campaign_config(path: str | Path) -> CampaignConfig:
     """Read and validate a campaign TOML file; relative paths are relative to its folder."""
     p = Path(path)

@@ -364,7 +364,7 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     from demcal.calibrate.campaign import build_summary
-    from demcal.calibrate.config import campaign_config_from_dict
+    from demcal.calibrate.config import campaign_config_from_stored
     from demcal.calibrate.store import Store
     from demcal.report.html import write_report
     from demcal.results import CampaignResults
@@ -375,9 +375,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     # the summary of what the store holds now (summary.json is stale or missing after an
     # interrupted run), handed to the report with the folder's results
     with Store(d, create=False) as st:
-        cfg_json = dict(st.get_meta("config") or {})
-        base_dir = cfg_json.pop("base_dir", ".")
-        cfg = campaign_config_from_dict(cfg_json, base_dir)
+        cfg = campaign_config_from_stored(dict(st.get_meta("config") or {}))
         summary = build_summary(st, cfg)
     paths = write_report(d, CampaignResults(d, summary=summary))
     console = Console()
