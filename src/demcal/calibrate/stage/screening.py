@@ -61,6 +61,22 @@ def screening_design(cfg: CampaignConfig, fac: dict[str, tuple[float, float]]) -
     return fractional_factorial(fac, n_fraction=rules.default_fraction(k))
 
 
+def _design_runs(ctx: Campaign) -> tuple[Any, ...]:
+    """The screening design of both chains: the factors, their two levels, the design and its
+    runs as (label, full parameter point) in design order."""
+    c = ctx.cfg
+    levels = screening_levels(ctx)
+    names = c.factor_names
+    fac = {f: (levels[f][0], levels[f][1]) for f in names}
+    design = screening_design(c, fac)
+    act = design.actual
+    runs = [
+        (f"run{i + 1}", ctx._point({f: float(act[f].iloc[i]) for f in names}))
+        for i in range(design.n_runs)
+    ]
+    return names, levels, fac, design, runs
+
+
 class Screening(Stage):
     """One response: the design, a first-order fit and its ANOVA, the significant factors."""
 
@@ -93,16 +109,9 @@ class Screening(Stage):
     def decide(self, ctx: Campaign) -> dict[str, Any]:
         c = ctx.cfg
         sc = c.stages.screening
-        levels = screening_levels(ctx)
-        names = c.factor_names
-        fac = {f: (levels[f][0], levels[f][1]) for f in names}
-        design = screening_design(c, fac)
+        names, levels, fac, design, runs = _design_runs(ctx)
         seed = c.campaign.seed
-        act = design.actual
-        pts = []
-        for i in range(design.n_runs):
-            vals = {f: float(act[f].iloc[i]) for f in names}
-            pts.append(Point(f"run{i + 1}", ctx._point(vals), ctx.calib_test, 0, seed))
+        pts = [Point(lab, pt, ctx.calib_test, 0, seed) for lab, pt in runs]
         nc = sc.center_points
         if "center" in c.campaign.replicate_at:
             nc = max(nc, c.campaign.replicates)
@@ -165,16 +174,9 @@ class MultiScreening(Screening):
         camp, ch = ctx, self.chain
         c = ch.cfg
         sc = c.stages.screening
-        levels = screening_levels(camp)
-        names = c.factor_names
-        fac = {f: (levels[f][0], levels[f][1]) for f in names}
-        design = screening_design(c, fac)
+        names, levels, fac, design, runs = _design_runs(camp)
         seed = c.campaign.seed
-        act = design.actual
-        pts = []
-        for i in range(design.n_runs):
-            vals = {f: float(act[f].iloc[i]) for f in names}
-            pts.append((f"run{i + 1}", camp._point(vals), 0, seed))
+        pts = [(lab, pt, 0, seed) for lab, pt in runs]
         nc = sc.center_points
         if "center" in c.campaign.replicate_at:
             nc = max(nc, c.campaign.replicates)

@@ -46,6 +46,23 @@ def _path_setup(c: Any, decisions: dict[str, Any]) -> tuple[Any, ...]:
     return scr, names, lv, factors, start
 
 
+def _next_batch(
+    m_next: int, batch: int, max_steps: int, at: Any
+) -> tuple[list[int], int, int | None]:
+    """The next path steps to run together: up to ``batch`` from ``m_next`` on, ending early at
+    the first step ``at(m)`` clips to the factor ranges (returned as the boundary)."""
+    ms: list[int] = []
+    boundary = None
+    while len(ms) < batch and m_next <= max_steps:
+        ms.append(m_next)
+        clipped = at(m_next)[1]
+        m_next += 1
+        if clipped:
+            boundary = ms[-1]
+            break
+    return ms, m_next, boundary
+
+
 class SteepestAscent(Stage):
     """One response: the path, the step that passes the target, the bracket."""
 
@@ -118,14 +135,7 @@ class SteepestAscent(Stage):
         m_next, boundary = 1, None
         k, cidx, why = rules.find_bracket([ys[0]], ctx.target)
         while m_next <= sa.max_steps and boundary is None:
-            ms = []
-            while len(ms) < batch and m_next <= sa.max_steps:
-                ms.append(m_next)
-                clipped = at(m_next)[1]
-                m_next += 1
-                if clipped:
-                    boundary = ms[-1]
-                    break
+            ms, m_next, boundary = _next_batch(m_next, batch, sa.max_steps, at)
             run_steps(ms)
             k, cidx, why = rules.find_bracket([ys[m] for m in range(m_next)], ctx.target)
             if k is not None and cidx + 1 < m_next:
@@ -249,14 +259,7 @@ class MultiSteepestAscent(SteepestAscent):
         batch = sa.batch or max(1, camp.executor.workers)
         m_next, boundary, rose_at = 1, None, None
         while path is not None and m_next <= sa.max_steps and boundary is None:
-            ms = []
-            while len(ms) < batch and m_next <= sa.max_steps:
-                ms.append(m_next)
-                clipped = at(m_next)[1]
-                m_next += 1
-                if clipped:
-                    boundary = ms[-1]
-                    break
+            ms, m_next, boundary = _next_batch(m_next, batch, sa.max_steps, at)
             run_steps(ms)
             done = sorted(m for m in Ys if m >= 0)
             best = min(done, key=lambda m: (S(m), m))
