@@ -166,6 +166,8 @@ class BondsSection(_Strict):
     bond_radius_mm: float = Field(gt=0.0)
     bond_damping_ratio: float = Field(default=0.0, ge=0.0, le=1.0)
     break_on_separation: bool = False
+    #: the softening bond (docs/mechanism.md "Softening bonds"): λ >= 1, 1 = EDEM's brittle bond
+    softening_ratio: float = Field(default=1.0, ge=1.0)
     scaling: Literal["absolute", "particle_radius"] = "absolute"
     reference_particle_radius_mm: float = Field(default=1.0, gt=0.0)
     #: bond classes (docs/mechanism.md): the lobe joint and heterogeneous strengths; left out,

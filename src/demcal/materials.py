@@ -278,6 +278,10 @@ class BondParameters:
     break_on_separation: also break a bond when its spheres' centres are farther apart than the
         sum of their contact radii, i.e. when the contact spheres stop overlapping (off by
         default; whether EDEM does this is not documented — an option to test, docs/engine.md).
+    softening_ratio: λ >= 1, the softening bond's ratio of the breaking to the peak failure
+        index (1 = EDEM's brittle bond, the default). With λ > 1 a bond past its strength
+        softens linearly to zero at λ times the stretch of its peak, so breaking it in tension
+        takes λ times the work (a cohesive law; kernels/bonds.py, docs/mechanism.md).
     """
 
     normal_stiffness: float
@@ -287,6 +291,7 @@ class BondParameters:
     radius: float
     damping_ratio: float = 0.0
     break_on_separation: bool = False
+    softening_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         for field in (
@@ -306,6 +311,12 @@ class BondParameters:
         if self.break_on_separation not in (True, False):
             raise ParameterError("break_on_separation", self.break_on_separation, "True or False")
         object.__setattr__(self, "break_on_separation", bool(self.break_on_separation))
+        lam = _finite("softening_ratio", self.softening_ratio)
+        if lam < 1.0:
+            raise ParameterError(
+                "softening_ratio", self.softening_ratio, "softening_ratio >= 1 (1 = brittle)"
+            )
+        object.__setattr__(self, "softening_ratio", lam)
 
     @property
     def area(self) -> float:

@@ -81,3 +81,47 @@ def test_recorder_csv_npz(tmp_path):
     assert np.array_equal(back["floor_fz_N"], d["floor_fz_N"])
     z = np.load(tmp_path / "r.npz")
     assert np.array_equal(z["kinetic_energy_J"], d["kinetic_energy_J"])
+
+
+def test_softening_bonds_restore_bit_for_bit(tmp_path):
+    """A softening network (λ = 3) keeps its damage history κ across a checkpoint: the
+    continued run equals the uninterrupted one, and the restored bonds keep λ."""
+    import dataclasses
+
+    soft = dataclasses.replace(BONDS, softening_ratio=3.0)
+
+    def soft_scene():
+        s = scene()
+        return Simulation(s.state, TABLE, walls=s.walls, bonds=soft)
+
+    a = soft_scene()
+    a.run(steps=3000)
+    a.checkpoint(tmp_path / "s.npz")
+    a.run(steps=3000)
+    floor = TriangleMesh.rectangle((0, 0, 0), (0, 0, 1), (0.05, 0.05), "steel", name="floor")
+    b = Simulation.restore(tmp_path / "s.npz", TABLE, walls=[floor])
+    assert b.bond_params.softening_ratio == 3.0
+    b.run(steps=3000)
+    assert np.array_equal(a.state.positions, b.state.positions)
+    assert np.array_equal(a.bonds.intact, b.bonds.intact)
+    # the impact damaged bonds short of breaking them (κ in (1, λ)): the history is exercised
+    kap = a._b_state[16]
+    assert np.any((kap > 1.0) & (kap < 3.0) & a.bonds.intact)
+
+
+def test_softening_changes_the_impact_and_lambda_one_is_brittle():
+    """λ = 1 is EDEM's brittle bond bit for bit (the same kernels' path); λ = 3 breaks fewer
+    bonds in the same impact (each takes three times the work)."""
+    import dataclasses
+
+    def run(bonds):
+        s = scene()
+        sim = Simulation(s.state, TABLE, walls=s.walls, bonds=bonds)
+        sim.run(steps=3000)
+        return sim
+
+    brittle = run(BONDS)
+    one = run(dataclasses.replace(BONDS, softening_ratio=1.0))
+    three = run(dataclasses.replace(BONDS, softening_ratio=3.0))
+    assert np.array_equal(brittle.state.positions, one.state.positions)
+    assert three.n_bonds_intact > brittle.n_bonds_intact

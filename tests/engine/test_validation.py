@@ -66,6 +66,9 @@ def test_bond_parameters():
     with pytest.raises(ParameterError) as e:
         BondParameters(-1.0, 1e8, 1e6, 1e6, 1e-3)
     assert "normal_stiffness" in _msg(e)
+    with pytest.raises(ParameterError) as e:
+        BondParameters(1e8, 1e8, 1e6, 1e6, 1e-3, softening_ratio=0.5)
+    assert "softening_ratio" in _msg(e) and "0.5" in _msg(e)
 
 
 def test_user_dt_above_stable_limit_is_refused():

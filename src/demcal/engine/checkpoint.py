@@ -21,6 +21,7 @@ import numpy as np
 from demcal.engine.kernels.bonds import (
     B_FN,
     B_FT,
+    B_KAPPA,
     B_KB,
     B_KN,
     B_KS,
@@ -69,6 +70,7 @@ def _bond_state_arrays(bs: np.ndarray) -> dict[str, np.ndarray]:
         "b_kb": bs[B_KB],
         "b_sigc": bs[B_SIGC],
         "b_tauc": bs[B_TAUC],
+        "b_kappa": bs[B_KAPPA],
     }
 
 
@@ -160,6 +162,7 @@ def save_checkpoint(sim: Simulation, path: str | Path) -> Path:
                 bp.radius,
                 bp.damping_ratio,
                 float(bp.break_on_separation),
+                bp.softening_ratio,
             ]
         )
     np.savez_compressed(p, **arrays)
@@ -204,7 +207,14 @@ def load_checkpoint(
     if bonds is None and "bond_params" in z:
         b = z["bond_params"]
         bonds = BondParameters(
-            b[0], b[1], b[2], b[3], b[4], b[5], break_on_separation=len(b) > 6 and bool(b[6])
+            b[0],
+            b[1],
+            b[2],
+            b[3],
+            b[4],
+            b[5],
+            break_on_separation=len(b) > 6 and bool(b[6]),
+            softening_ratio=float(b[7]) if len(b) > 7 else 1.0,
         )
     user_dt = None if sc[9] < 0 else float(sc[9])
     kw: dict[str, Any] = dict(

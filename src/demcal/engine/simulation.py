@@ -383,10 +383,10 @@ class Simulation:
         self._pb_ptr = np.cumsum(self._pb_ptr)
         bp = self.bond_params
         if bp is None:
-            self._bond_par = np.zeros(10)
+            self._bond_par = np.zeros(11)
             self._zeta = 0.0
         else:
-            # [A, J, R_B, uniform, k_n, k_s, k_t, k_b, σ_c, τ_c] (kernels/bonds.py): the section,
+            # [A, J, R_B, uniform, k_n, k_s, k_t, k_b, σ_c, τ_c, λ] (kernels/bonds.py): the section,
             # the same for every bond, and the constants every bond shares while the network is
             # homogeneous; per-bond rows B_KN ... B_TAUC otherwise (set_bond_properties)
             a, j = bp.area, bp.polar_moment
@@ -403,6 +403,7 @@ class Simulation:
                     0.5 * sn * j,
                     bp.critical_normal_stress,
                     bp.critical_shear_stress,
+                    bp.softening_ratio,
                 ]
             )
             self._zeta = bp.damping_ratio

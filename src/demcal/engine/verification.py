@@ -19,6 +19,7 @@ from demcal.engine.simulation import Simulation
 from demcal.engine.state import ParticleState
 from demcal.engine.verification_classes import case_bond_class_break
 from demcal.engine.verification_fracture import case_fragment_removal
+from demcal.engine.verification_softening import case_bond_softening
 from demcal.engine.walls import TriangleMesh
 from demcal.materials import BondParameters, Interaction, Material, MaterialTable
 
@@ -912,6 +913,7 @@ CASES: dict[str, Callable[[], list[CaseResult]]] = {
     "bond_break_shear": case_bond_break_shear,
     "bond_break_separation": case_bond_break_separation,
     "bond_class_break": case_bond_class_break,
+    "bond_softening": case_bond_softening,
     "fragment_removal": case_fragment_removal,
     "bond_cantilever": case_bond_cantilever,
     "energy_conservation": case_energy_conservation,

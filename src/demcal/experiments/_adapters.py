@@ -65,6 +65,7 @@ def bond_parameters(cfg: ExperimentConfig, scale: float = 1.0) -> Any:
         radius=si.bond_radius * scale,
         damping_ratio=si.bond_damping_ratio,
         break_on_separation=cfg.bonds.break_on_separation,
+        softening_ratio=cfg.bonds.softening_ratio,
     )
 
 

@@ -40,7 +40,10 @@ BLOCK_STRIDE = BOND_BLOCK + 4
 #: k_b = S_n J/2 (N·m/rad), critical normal stress σ_c (Pa), critical shear stress τ_c (Pa)
 B_LEN0, B_LMAX, B_FN, B_MN, B_FT, B_MT = 0, 1, 2, 3, 4, 7
 B_KN, B_KS, B_KT, B_KB, B_SIGC, B_TAUC = 10, 11, 12, 13, 14, 15
-BOND_ROWS = 16
+#: the softening bond's damage history κ = max over time of the failure index (row 16; 0 and
+#: unread for EDEM's brittle bond, ``bond_par[10]`` = λ = 1)
+B_KAPPA = 16
+BOND_ROWS = 17
 #: the state row of each of the first 8 result rows of ``_bond_block_math``
 _STATE_ROW = np.array([B_FN, B_FT, B_FT + 1, B_FT + 2, B_MN, B_MT, B_MT + 1, B_MT + 2], np.uint64)
 
@@ -124,11 +127,22 @@ def bond_forces(
     δM_t = −S_n (J/2) ω_t δt, with v the velocity of j relative to i at the contact point and ω
     the relative angular velocity; F_t and M_t are turned with the bond every step. Breaks when
     σ_c < −F_n/A + 2|M_t| R_B/J or τ_c < |F_t|/A + |M_n| R_B/J (tension has F_n < 0).
-    ``bond_par`` = [A, J, R_B, uniform, k_n, k_s, k_t, k_b, σ_c, τ_c]: the section (the same
-    for every bond) and, when ``uniform`` ≠ 0, the constants every bond shares (the homogeneous
-    network: the loops read no per-bond rows, as fast as before bond classes); otherwise each
-    bond's own k_n = S_n A, k_s = S_t A, k_t = S_t J, k_b = S_n J/2, σ_c, τ_c (rows ``B_KN`` ...
-    ``B_TAUC`` of ``b_state``: bond classes).
+    ``bond_par`` = [A, J, R_B, uniform, k_n, k_s, k_t, k_b, σ_c, τ_c, λ]: the section (the
+    same for every bond) and, when ``uniform`` ≠ 0, the constants every bond shares (the
+    homogeneous network: the loops read no per-bond rows, as fast as before bond classes);
+    otherwise each bond's own k_n = S_n A, k_s = S_t A, k_t = S_t J, k_b = S_n J/2, σ_c, τ_c
+    (rows ``B_KN`` ... ``B_TAUC`` of ``b_state``: bond classes).
+
+    λ (``bond_par[10]``, absent or 1 = EDEM's brittle bond) is the **softening ratio**: with
+    λ > 1 a bond does not break at its strength but softens linearly (a cohesive law, Hillerborg
+    et al. 1976; the scalar-damage form of Bažant & Oh's crack band): with the failure index
+    s = max((−F_n/A + 2|M_t|R_B/J)/σ_c, (|F_t|/A + |M_n|R_B/J)/τ_c) of the elastic (undamaged)
+    forces and its history κ = max_t s (row ``B_KAPPA``), the bond transmits (1 − D) times its
+    elastic forces, 1 − D = (λ − κ)/((λ − 1) κ) once κ > 1, and breaks at κ = λ. A compressive
+    normal force is carried whole (a closed crack). The stress then falls from σ_c at the
+    strength's stretch to 0 at λ times it, so the work to break a bond in tension is λ times
+    the brittle bond's ½σ_c²A/S_n. Unloading follows the secant to the origin. Every bond
+    then goes through ``_bonds_range`` (the blocked path knows no damage).
     ``b_out[b]`` = (force on j, torque on i, torque on j).
     """
     _bonds_blocked(
@@ -179,6 +193,8 @@ def _bonds_range(
     dt,
 ):
     """Items lo..hi-1 of ``bond_forces`` (serial; called per chunk by step.advance)."""
+    lam = bond_par[10] if bond_par.shape[0] > 10 else 1.0
+    soft = lam > 1.0
     area = bond_par[0]
     jpol = bond_par[1]
     rb = bond_par[2]
@@ -282,13 +298,23 @@ def _bonds_range(
         b_state[B_MT + 2, b] = mtz
         # breakage, written without square roots:  c_bend |M_t| > sigma_c + F_n/A, and
         # |F_t|/A > tau_c - c_twist |M_n|
-        rs = sig + fn * inv_a
-        rt = tau - abs(mn) * c_twist
-        broken = rs < 0.0 or rt < 0.0 or ln > b_state[B_LMAX, b]
-        if not broken:
-            mt2 = (mtx * mtx + mty * mty + mtz * mtz) * (c_bend * c_bend)
-            ft2 = (ftx * ftx + fty * fty + ftz * ftz) * (inv_a * inv_a)
-            broken = mt2 > rs * rs or ft2 > rt * rt
+        keep = 1.0  # 1 − D: the share of the elastic forces the bond transmits
+        if soft:
+            s_n = (-fn * inv_a + c_bend * math.sqrt(mtx * mtx + mty * mty + mtz * mtz)) / sig
+            s_t = (math.sqrt(ftx * ftx + fty * fty + ftz * ftz) * inv_a + abs(mn) * c_twist) / tau
+            kap = max(b_state[B_KAPPA, b], s_n, s_t)
+            b_state[B_KAPPA, b] = kap
+            broken = kap >= lam or ln > b_state[B_LMAX, b]
+            if kap > 1.0:
+                keep = (lam - kap) / ((lam - 1.0) * kap)
+        else:
+            rs = sig + fn * inv_a
+            rt = tau - abs(mn) * c_twist
+            broken = rs < 0.0 or rt < 0.0 or ln > b_state[B_LMAX, b]
+            if not broken:
+                mt2 = (mtx * mtx + mty * mty + mtz * mtz) * (c_bend * c_bend)
+                ft2 = (ftx * ftx + fty * fty + ftz * ftz) * (inv_a * inv_a)
+                broken = mt2 > rs * rs or ft2 > rt * rt
         if broken:
             b_intact[b] = False
             b_break_t[b] = time
@@ -296,6 +322,16 @@ def _bonds_range(
             b_break_x[b, 1] = x[i, 1] + ai * ny
             b_break_x[b, 2] = x[i, 2] + ai * nz
             continue
+        if keep < 1.0:  # a softening bond past its strength: (1 − D) × the elastic forces
+            if fn < 0.0:  # tension softens; a compressive normal force is carried whole
+                fn *= keep
+            ftx *= keep
+            fty *= keep
+            ftz *= keep
+            mn *= keep
+            mtx *= keep
+            mty *= keep
+            mtz *= keep
         if zeta > 0.0:
             if fixed[i]:
                 ms = mass[j]
@@ -540,6 +576,30 @@ def _bonds_blocked(
     bond's result depends only on its window, so not on where the list is split (callers split
     at multiples of BOND_BLOCK) nor on the thread count.
     """
+    if bond_par.shape[0] > 10 and bond_par[10] > 1.0:  # softening bonds: the reference path
+        _bonds_range(
+            lo,
+            hi,
+            x,
+            v,
+            w,
+            r,
+            mass,
+            inertia,
+            fixed,
+            b_i,
+            b_j,
+            b_intact,
+            b_state,
+            b_break_t,
+            b_break_x,
+            b_out,
+            bond_par,
+            zeta,
+            time,
+            dt,
+        )
+        return
     G = np.empty(17 * BLOCK_STRIDE)
     if zeta <= 0.0:  # no bond damping: rows 13-16 (damping coefficients) stay zero
         G[13 * BLOCK_STRIDE : 17 * BLOCK_STRIDE] = 0.0
