@@ -158,3 +158,41 @@ def test_uniform_constants_give_the_bits_of_equal_rows():
             assert (~rows["b_intact"]).sum() > (~arrays["b_intact"]).sum()  # some broke now
             for k in rows:
                 np.testing.assert_array_equal(flag[k], rows[k])
+
+
+def test_softening_bonds_blocked_match_scalar_loop():
+    """Softening bonds (bond_par[10] = λ = 3): the blocked path keeps the elastic ones and hands
+    the damaged (κ > 1) and the newly overloaded ones to the scalar loop, so both paths give
+    the same damage history, breaks and transmitted forces; some bonds soften without breaking
+    (1 < κ < λ), and their forces are (1 − D) of the elastic ones."""
+    arrays, (bp,) = _bond_system(broken_from=10**6)
+    nb = arrays["b_i"].shape[0]
+    soft = np.concatenate([bp, [3.0]])
+    # a damage history on some bonds (as after earlier steps)
+    arrays["b_state"][K.B_KAPPA, 1::9] = 1.7
+    for zeta in (0.0, 0.3):
+        ref = _run([(K._bonds_range, 0, nb)], arrays, (soft,), zeta)
+        new = _run([(K._bonds_blocked, 0, nb)], arrays, (soft,), zeta)
+        brittle = _run([(K._bonds_range, 0, nb)], arrays, (bp,), zeta)
+        np.testing.assert_array_equal(new["b_intact"], ref["b_intact"])
+        np.testing.assert_array_equal(new["b_state"][K.B_KAPPA], ref["b_state"][K.B_KAPPA])
+        ok = ref["b_intact"]
+        scale = np.max(np.abs(ref["b_out"][ok]))
+        np.testing.assert_allclose(new["b_out"][ok], ref["b_out"][ok], rtol=0, atol=1e-13 * scale)
+        kap = ref["b_state"][K.B_KAPPA]
+        damaged = ok & (kap > 1.0)
+        # fewer bonds break than with the brittle law, and some carry load while damaged
+        assert ref["b_intact"].sum() > brittle["b_intact"].sum()
+        assert damaged.sum() > 5 and np.all(kap[damaged] < 3.0)
+    # without damping the transmitted shear force is (1 − D) × the stored elastic one
+    ref = _run([(K._bonds_range, 0, nb)], arrays, (soft,), 0.0)
+    kap = ref["b_state"][K.B_KAPPA]
+    d = ref["b_intact"] & (kap > 1.0)
+    keep = (3.0 - kap[d]) / (2.0 * kap[d])
+    bs = ref["b_state"]
+    i, j = arrays["b_i"][d], arrays["b_j"][d]
+    nvec = arrays["x"][j] - arrays["x"][i]
+    nvec /= np.linalg.norm(nvec, axis=1)[:, None]
+    f = ref["b_out"][d, :3]
+    f_t = f - np.sum(f * nvec, axis=1)[:, None] * nvec
+    np.testing.assert_allclose(f_t, keep[:, None] * bs[K.B_FT : K.B_FT + 3, d].T, atol=1e-12)

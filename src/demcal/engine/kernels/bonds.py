@@ -141,8 +141,9 @@ def bond_forces(
     elastic forces, 1 − D = (λ − κ)/((λ − 1) κ) once κ > 1, and breaks at κ = λ. A compressive
     normal force is carried whole (a closed crack). The stress then falls from σ_c at the
     strength's stretch to 0 at λ times it, so the work to break a bond in tension is λ times
-    the brittle bond's ½σ_c²A/S_n. Unloading follows the secant to the origin. Every bond
-    then goes through ``_bonds_range`` (the blocked path knows no damage).
+    the brittle bond's ½σ_c²A/S_n. Unloading follows the secant to the origin. Bonds below
+    their strength are elastic and stay on the blocked path; damaged ones (κ > 1) and those
+    reaching their strength go through ``_bonds_range``.
     ``b_out[b]`` = (force on j, torque on i, torque on j).
     """
     _bonds_blocked(
@@ -303,9 +304,9 @@ def _bonds_range(
             s_n = (-fn * inv_a + c_bend * math.sqrt(mtx * mtx + mty * mty + mtz * mtz)) / sig
             s_t = (math.sqrt(ftx * ftx + fty * fty + ftz * ftz) * inv_a + abs(mn) * c_twist) / tau
             kap = max(b_state[B_KAPPA, b], s_n, s_t)
-            b_state[B_KAPPA, b] = kap
             broken = kap >= lam or ln > b_state[B_LMAX, b]
-            if kap > 1.0:
+            if kap > 1.0:  # only a damaging history is kept (κ <= 1 changes nothing)
+                b_state[B_KAPPA, b] = kap
                 keep = (lam - kap) / ((lam - 1.0) * kap)
         else:
             rs = sig + fn * inv_a
@@ -576,30 +577,10 @@ def _bonds_blocked(
     bond's result depends only on its window, so not on where the list is split (callers split
     at multiples of BOND_BLOCK) nor on the thread count.
     """
-    if bond_par.shape[0] > 10 and bond_par[10] > 1.0:  # softening bonds: the reference path
-        _bonds_range(
-            lo,
-            hi,
-            x,
-            v,
-            w,
-            r,
-            mass,
-            inertia,
-            fixed,
-            b_i,
-            b_j,
-            b_intact,
-            b_state,
-            b_break_t,
-            b_break_x,
-            b_out,
-            bond_par,
-            zeta,
-            time,
-            dt,
-        )
-        return
+    # softening bonds (λ > 1): a bond below its strength is elastic, the same equations as the
+    # brittle bond's, so it stays on the fast path; one the block flags (past its strength)
+    # and one already damaged (κ > 1) go through ``_bonds_range``, which knows the damage
+    soft = bond_par.shape[0] > 10 and bond_par[10] > 1.0
     G = np.empty(17 * BLOCK_STRIDE)
     if zeta <= 0.0:  # no bond damping: rows 13-16 (damping coefficients) stay zero
         G[13 * BLOCK_STRIDE : 17 * BLOCK_STRIDE] = 0.0
@@ -619,7 +600,30 @@ def _bonds_blocked(
         u = np.uint64(0)  # n, unsigned: a signed index costs a wrap-around test per store
         for b_ in range(b0, b1):
             b = np.uint64(b_)  # unsigned indices: no negative-index wrap-around code
-            if b_intact[b]:
+            if soft and b_intact[b] and b_state[B_KAPPA, b] > 1.0:
+                _bonds_range(
+                    b_,
+                    b_ + 1,
+                    x,
+                    v,
+                    w,
+                    r,
+                    mass,
+                    inertia,
+                    fixed,
+                    b_i,
+                    b_j,
+                    b_intact,
+                    b_state,
+                    b_break_t,
+                    b_break_x,
+                    b_out,
+                    bond_par,
+                    zeta,
+                    time,
+                    dt,
+                )
+            elif b_intact[b]:
                 i = np.uint64(b_i[b])
                 j = np.uint64(b_j[b])
                 idx[u] = b_
