@@ -27,9 +27,14 @@ from analyze import LAB_COMPRESSION_N, LAB_SHEAR_N, collect, read_curve  # noqa:
 SHOW = ["base", "joint001", "weib2", "mufb01", "coarse", "probe10", "stiff1e9_15", "m1", "m3"]
 #: the second round (docs/mechanism.md, "Tensile against shear strength", "Stiff bonds")
 SHOW2 = ["m1", "sr_m1", "sr_m1s270", "sr_m1sn5e7", "sr_m1stiff", "ms100", "hs100", "jr1"]
+#: the third round (docs/mechanism.md, "Softening bonds", "The probe's diameter")
+SHOW3 = ["m1", "m1probe10", "m1probe127", "m1probe15", "m1probe20", "soft4k26", "soft12k16"]
+#: m1 under smaller probes: compression-only runs, whose half bulb is m1's
+PROBES = ("m1probe10", "m1probe127", "m1probe15", "m1probe20")
 #: candidates of the m1 model scale with m1's strength exponents (m1 vs m1_half)
 EXPONENTS_FROM = {
-    n: "m1" for n in ("sr_m1", "sr_m1s270", "sr_m1sn5e7", "sr_m1stiff", "ms100", "jr1", "m2", "m3")
+    n: "m1"
+    for n in ("sr_m1", "sr_m1s270", "sr_m1sn5e7", "sr_m1stiff", "ms100", "jr1", "m2", "m3") + PROBES
 }
 
 
@@ -80,8 +85,8 @@ def fronts(data: dict, out: str) -> dict:
         s0, c0 = _means(d)
         if c0 is None:
             continue
-        if s0 is None:  # compression-only candidates: the half bulb is the base model's
-            s0 = base_s
+        if s0 is None:  # compression-only candidates: the half bulb is the base model's (m1's
+            s0 = _means(data["m1"])[0] if name in PROBES else base_s  # for the m1 probes)
         a, b = a0, b0
         half = f"{EXPONENTS_FROM.get(name, name)}_half"
         if half in data:
@@ -95,7 +100,7 @@ def fronts(data: dict, out: str) -> dict:
         ec = np.abs(c0 * k**b / LAB_COMPRESSION_N - 1)
         best = float(np.min(np.maximum(es, ec)))
         res[name] = {"a": float(a), "b": float(b), "minimax_error": best, "ratio": c0 / s0}
-        if name in SHOW or name in SHOW2 or best < 1.0:
+        if name in SHOW or name in SHOW2 or name in SHOW3 or best < 1.0:
             ax.plot(es * 100, ec * 100, lw=1.2, label=f"{name}: min max error {best * 100:.0f} %")
     ax.add_patch(plt.Rectangle((0, 0), 5, 5, color="g", alpha=0.2, label="both within 5 %"))
     ax.set_xlabel("flat-blade maximum: relative error (%)")
@@ -114,6 +119,7 @@ if __name__ == "__main__":
     data = collect(root)
     curves(root, data, f"{outdir}/mechanism_curves.png")
     curves(root, data, f"{outdir}/mechanism_curves_strength_ratio.png", SHOW2)
+    curves(root, data, f"{outdir}/mechanism_curves_probe.png", SHOW3)
     for name, r in sorted(
         fronts(data, f"{outdir}/mechanism_fronts.png").items(), key=lambda t: t[1]["minimax_error"]
     ):

@@ -246,6 +246,23 @@ class TestSection(_Strict):
     cut_through: bool = False
     #: shear, cut_through: the slot's width (default the blade's thickness + 0.4 mm)
     slot_width_mm: float | None = Field(default=None, gt=0.0)
+    #: compression: end the stroke once the force has stayed below ``stop_force_fraction`` ×
+    #: its largest value so far over the last ``stop_travel_mm`` of travel: the bulb has split
+    #: and the probe pushes through its halves (docs/experiments.md, "Stop after rupture";
+    #: measured on 96 full strokes, bench/compression_stop_rule.py)
+    stop_after_rupture: bool = False
+    stop_force_fraction: float = Field(default=0.5, gt=0.0, lt=1.0)
+    stop_travel_mm: float = Field(default=1.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _stop_rule_of_the_kind(self) -> TestSection:
+        if self.stop_after_rupture and self.kind != "compression":
+            raise ParameterError(
+                "test.stop_after_rupture",
+                True,
+                "false for a shear test (its stop rule is test.stop_after_break)",
+            )
+        return self
 
     @field_validator("blade")
     @classmethod

@@ -55,3 +55,45 @@ def test_paper_strengths_cannot_break_bonds(small_compression_cfg):
     assert res.indices["bonds_broken"] == 0
     assert res.indices["rupture_force_N"] is None
     assert res.indices["max_force_N"] > 10.0
+
+
+def test_stop_rule_on_synthetic_curves():
+    """rupture_stop_reached: the force must stay below the fraction of its maximum over the whole
+    last stretch of travel, and the fall must count (>= 1 N)."""
+    from demcal.experiments.compression import rupture_stop_reached
+
+    x = np.linspace(0.0, 10e-3, 1001)  # 0.01 mm samples
+    f = np.where(x < 5e-3, 10.0 * x / 1e-3, 5.0)  # rises to 50 N at 5 mm, then 5 N (0.1 x max)
+    k6 = int(np.searchsorted(x, 6.0e-3))  # 1 mm after the split: not yet (the 5 mm sample)
+    assert not rupture_stop_reached(x[:k6], f[:k6], 0.5, 1e-3)
+    assert rupture_stop_reached(x[: k6 + 2], f[: k6 + 2], 0.5, 1e-3)
+    g = f.copy()
+    g[k6 - 20] = 30.0  # a reload above half the maximum inside the last millimetre
+    assert not rupture_stop_reached(x[: k6 + 2], g[: k6 + 2], 0.5, 1e-3)
+    assert not rupture_stop_reached(x, f * 0.01, 0.5, 1e-3)  # a 0.5 N "fall" is no rupture
+
+
+def test_stopped_compression_is_the_full_strokes_prefix(weak, small_compression_cfg):
+    """With test.stop_after_rupture the loading is the same steps until the stop: its curve is
+    the full stroke's first samples, bit for bit, and its rupture indices are the full
+    stroke's (the rule's premise, measured on 96 paper-size strokes by
+    bench/compression_stop_rule.py)."""
+    stop = run_experiment(
+        small_compression_cfg.with_parameters({**WEAK, "test.stop_after_rupture": True})
+    )
+    n = stop.curve["force_N"].size
+    assert stop.parameters["stopped_at_s"] is not None
+    assert n < weak.curve["force_N"].size
+    for k in ("displacement_m", "force_N"):
+        np.testing.assert_array_equal(stop.curve[k], weak.curve[k][:n])
+    for k in ("structural_rupture_force_N", "structural_rupture_displacement_m",
+              "first_crack_force_N", "rupture_force_N"):  # fmt: skip
+        assert stop.indices[k] == weak.indices[k], k
+
+
+def test_stop_rule_is_refused_for_shear(small_cfg):
+    from demcal.errors import ParameterError
+
+    with pytest.raises(ParameterError) as e:
+        small_cfg.with_parameters({"test.stop_after_rupture": True})
+    assert "test.stop_after_rupture" in str(e.value)

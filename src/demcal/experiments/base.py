@@ -294,6 +294,7 @@ class VirtualTest(ABC):
         duration = travel / v
         interval = cfg.si.record_interval_distance / v
         rec = ad.new_recorder(sim, interval)
+        self._recorder = rec  # the curve so far, for a stop rule (stroke_done)
         n_bonds0 = ad.n_bonds_intact(sim)
         snaps: list[dict[str, Any]] = []
         snap_times = (
@@ -591,6 +592,8 @@ class VirtualTest(ABC):
             "steps_loading": int(np.ceil(duration / dt - 1e-9)),
             "loading_time_s": duration,
             "travel_m": travel,
+            # a stop rule ended the stroke here (s into loading; None: the full stroke)
+            "stopped_at_s": getattr(self, "stopped_at_s", None),
             "settled_state_reused": reused,
             "engine_fingerprint": ad.engine_fingerprint(),
             "removed_spheres": gone,

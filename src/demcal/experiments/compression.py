@@ -5,6 +5,15 @@ touching z = 0, resting as it lies (major axis on x, height on z). The flat prob
 from ``demcal.tools.flat_probe``) starts ``start_gap_mm`` above the settled bulb's highest point
 and moves along −z at ``speed_mm_per_min × speed_factor`` for ``travel_mm`` or, by default,
 ``start_gap + compression_strain × height``.
+
+Stop after rupture (``test.stop_after_rupture``): the stroke ends once the force has stayed
+below ``stop_force_fraction`` × its largest value so far over the last ``stop_travel_mm`` of
+travel (:func:`rupture_stop_reached`, checked every 0.1 mm); the curve and its indices are the
+stroke up to there. Not exact by construction — a split bulb's halves could load the probe
+again — so it is measured: on 96 full strokes the indices of the stopped strokes equal the full
+strokes' for every rule from (0.25, 1 mm) to (0.7, 0.3 mm); (0.8, 0.2 mm) changed 5
+(bench/compression_stop_rule.py, docs/experiments.md). The maximum force is not kept: a reload
+later in the stroke can pass it (10 of the 96 at the default), so calibrate on a rupture index.
 """
 
 from __future__ import annotations
@@ -20,11 +29,48 @@ from demcal.experiments.indices import compression_indices
 from demcal.experiments.shear import place_on_base
 
 
+def rupture_stop_reached(
+    x: np.ndarray, force: np.ndarray, fraction: float, travel_m: float, min_drop_N: float = 1.0
+) -> bool:
+    """The compression stop rule on the curve so far (x the probe's displacement, m; force, N):
+    True once every sample of the last ``travel_m`` of travel is below ``fraction`` × the
+    largest force so far, and that fall, (1 − fraction) × the largest force, is at least
+    ``min_drop_N`` (so the structural rupture, docs/rupture.md, is defined on what is kept)."""
+    f = np.asarray(force, dtype=np.float64)
+    if f.size < 2:
+        return False
+    fmax = float(np.max(f))
+    if (1.0 - fraction) * fmax < min_drop_N:
+        return False
+    travel = np.asarray(x, dtype=np.float64) - float(x[0])
+    if travel[-1] < travel_m:
+        return False
+    lo = int(np.searchsorted(travel, travel[-1] - travel_m))
+    return bool(np.all(f[lo:] < fraction * fmax))
+
+
 class CompressionTest(VirtualTest):
     """Whole bulb on the base under a flat probe (see the module docstring)."""
 
     kind = "compression"
     tool_name = "probe"
+    #: with ``stop_after_rupture``, the stop rule is checked every this many recorder samples
+    STOP_CHECK_SAMPLES = 10
+
+    def check_every(self, quantum: int) -> int | None:
+        """With ``stop_after_rupture``: every :data:`STOP_CHECK_SAMPLES` samples (0.1 mm of
+        travel at the default ``record_interval_mm``)."""
+        return self.STOP_CHECK_SAMPLES * quantum if self.config.test.stop_after_rupture else None
+
+    def stroke_done(self, sim: Any, t_phase: float) -> bool:
+        """``stop_after_rupture``: :func:`rupture_stop_reached` on the curve recorded so far."""
+        t = self.config.test
+        if not t.stop_after_rupture:
+            return False
+        c = ad.curve_from_recorder(self._recorder, self.tool_name, 0.0)
+        return rupture_stop_reached(
+            c["displacement_m"], c["force_N"], t.stop_force_fraction, t.stop_travel_mm * 1e-3
+        )
 
     def prepare_specimen(self, specimen: Any) -> Any:
         return place_on_base(specimen)
