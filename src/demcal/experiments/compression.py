@@ -10,8 +10,9 @@ Stop after rupture (``test.stop_after_rupture``): the stroke ends once the force
 below ``stop_force_fraction`` × its largest value so far over the last ``stop_travel_mm`` of
 travel (:func:`rupture_stop_reached`, checked every 0.1 mm); the curve and its indices are the
 stroke up to there. Not exact by construction — a split bulb's halves could load the probe
-again — so it is measured: on 96 full strokes the indices of the stopped strokes equal the full
-strokes' for every rule from (0.25, 1 mm) to (0.7, 0.3 mm); (0.8, 0.2 mm) changed 5
+again — so it is measured: on 96 full paper-size strokes the rupture indices of the stopped
+strokes equal the full strokes' for every rule from (0.25, 1 mm) to (0.7, 0.3 mm), while (0.8,
+0.2 mm) changed 5; at the default also on the 31 strokes of the main job under the 12.7 mm probe
 (bench/compression_stop_rule.py, docs/experiments.md). The maximum force is not kept: a reload
 later in the stroke can pass it (10 of the 96 at the default), so calibrate on a rupture index.
 """
