@@ -19,8 +19,9 @@ from demcal.doe.bayes import (
     sample_posterior,
     summarize,
 )
-from demcal.doe.bayes.sampler import identifiability, split_rhat
+from demcal.doe.bayes.sampler import box_reference_sd, identifiability, split_rhat
 from demcal.doe.bayes.surrogate import pure_error
+from demcal.errors import ParameterError
 
 
 def test_split_rhat_is_the_gelman_rubin_formula():
@@ -177,3 +178,92 @@ def test_ridge_is_reported_as_a_direction_not_two_constrained_factors():
         assert summ[f]["status"] == "determined only in combination"
         assert summ[f]["constrained"] is False
         assert ident["factors"][f]["trades_off_with"] == [{"kn": "rb", "rb": "kn"}[f]]
+
+
+def test_box_reference_of_a_corner_segment():
+    """Mean (0.1, 0.1), pinned along (1, 1)/√2 with sd 0.001: the slab the box leaves is the
+    segment u1 + u2 = 0.2, of length 0.2√2 along (1, −1)/√2, so the uniform prior's sd there is
+    0.2√2/√12 = 0.0816 (the whole cube's 1/√12 for the pinned direction itself)."""
+    vecs = np.array([[1.0, 1.0], [1.0, -1.0]]).T / np.sqrt(2.0)
+    ref = box_reference_sd(np.array([0.1, 0.1]), vecs, np.array([0.001, 0.05]))
+    assert ref[0] == pytest.approx(1.0 / np.sqrt(12.0), rel=0.01)
+    assert ref[1] == pytest.approx(0.2 * np.sqrt(2.0) / np.sqrt(12.0), rel=0.03)
+
+
+def test_ridge_in_a_corner_of_the_box_is_free():
+    """y = 20 (u1 + u2), measured 4 ± 0.05: the posterior is the segment u1 + u2 = 0.2, uniform
+    over a length 0.2√2 along (1, −1)/√2 (sd 0.0816 = 0.28 × 1/√12: the former rule, sd > 0.8 ×
+    1/√12, pinned it and read a determined point). The box bounds that direction, not the data:
+    the posterior fills all of the segment the box leaves (sd / box sd ≈ 1), so it is free and
+    both factors are determined only in combination; (1, 1)/√2 stays pinned."""
+
+    def predict(U):
+        return 20.0 * (U[:, :1] + U[:, 1:2]), np.zeros((U.shape[0], 1))
+
+    space = Space([Parameter("kn", 0.0, 1.0), Parameter("rb", 0.0, 1.0)])
+    post = sample_posterior(predict, [Observation("y", 4.0, 0.05)], space, seed=3)
+    ident = identifiability(post.unit, space.names)
+    assert ident["n_free"] == 1
+    v = np.array(ident["free_directions"])[:, 0]
+    assert abs(v @ np.array([1.0, -1.0]) / np.sqrt(2.0)) > 0.99
+    free = [d for d in ident["directions"] if not d["pinned"]][0]
+    assert free["sd_over_prior_sd"] == pytest.approx(0.2 * np.sqrt(2.0), rel=0.1)
+    assert free["sd_over_box_sd"] == pytest.approx(1.0, abs=0.1)
+    for f in ("kn", "rb"):
+        assert ident["factors"][f]["status"] == "determined only in combination"
+
+
+def test_blob_inside_the_box_is_pinned_everywhere():
+    """A Gaussian posterior of sd 0.03 about (0.5, 0.4, 0.6): every direction pinned (the box
+    allows ≈ 1/√12 along each, 0.03 < 0.8 × that), no free direction."""
+    rng = np.random.default_rng(4)
+    u = np.array([0.5, 0.4, 0.6]) + 0.03 * rng.standard_normal((4000, 3))
+    ident = identifiability(u, ["a", "b", "c"])
+    assert ident["n_free"] == 0
+    assert all(d["box_sd_over_prior_sd"] > 0.8 for d in ident["directions"])
+
+
+def test_discrepancy_term_integrates_the_half_normal_prior():
+    """p(y | θ) = ∫ N(y; f, se² + σ² + d²) HN(d; λ) dd against scipy's quadrature (48-node
+    mid-point rule: within 0.5 %), and exactly the Gaussian of the module doc for λ = 0."""
+    from scipy import integrate
+
+    from demcal.doe.bayes.likelihood import log_likelihood
+
+    se, sig2, lam = 0.3, 0.05, 1.2
+    for f in (10.0, 10.5, 12.0, 14.0):
+
+        def g(d, f=f):
+            v = se**2 + sig2 + d * d
+            dens = np.exp(-0.5 * (10.0 - f) ** 2 / v) / np.sqrt(2 * np.pi * v)
+            return dens * np.sqrt(2 / np.pi) / lam * np.exp(-0.5 * (d / lam) ** 2)
+
+        ref, _ = integrate.quad(g, 0.0, np.inf)
+        got = np.exp(
+            log_likelihood(
+                np.array([[f]]), np.array([[sig2]]), np.array([10.0]), np.array([se]), [lam]
+            )[0]
+        )
+        assert got == pytest.approx(ref, rel=0.005)
+    plain = log_likelihood(np.array([[11.0]]), np.array([[sig2]]), np.array([10.0]), [se])
+    zero = log_likelihood(np.array([[11.0]]), np.array([[sig2]]), np.array([10.0]), [se], [0.0])
+    v = se**2 + sig2
+    assert plain[0] == zero[0] == pytest.approx(-0.5 * (1.0 / v + np.log(2 * np.pi * v)))
+
+
+def test_discrepancy_widens_the_linear_gaussian_posterior_by_its_prior():
+    """y = 10 u, measured 5 ± 0.1 with a discrepancy prior λ = 0.5: the likelihood in u is a
+    scale mixture of normals, so the posterior variance is E[se² + d²]/100 = (0.01 + λ²)/100
+    (sd 0.0510; E[d²] = λ² for the half-normal), against 0.01 without the term."""
+
+    def predict(U):
+        return 10.0 * U[:, :1], np.zeros((U.shape[0], 1))
+
+    space = Space([Parameter("u", 0.0, 1.0)])
+    plain = sample_posterior(predict, [Observation("y", 5.0, 0.1)], space, seed=5)
+    wide = sample_posterior(predict, [Observation("y", 5.0, 0.1, 0.5)], space, seed=5)
+    assert plain.unit.std() == pytest.approx(0.01, rel=0.1)
+    assert wide.unit.std() == pytest.approx(np.sqrt(0.01 + 0.25) / 10.0, rel=0.1)
+    assert wide.unit.mean() == pytest.approx(0.5, abs=0.01)
+    with pytest.raises(ParameterError, match="y.discrepancy_scale"):
+        Observation("y", 5.0, 0.1, -1.0)

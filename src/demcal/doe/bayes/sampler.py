@@ -29,7 +29,12 @@ constrain the factor: a marginal whose standard deviation (unit-cube units) is m
 the prior's 1/√12 is reported as *not constrained* — flat, a finding, not a failure.
 
 Directions (:func:`identifiability`): the eigen-directions of the samples' covariance (unit
-cube); one whose sd exceeds 80 % of the prior's is *free*. A factor whose unit vector lies
+cube); one whose sd exceeds 80 % of what the box alone allows there is *free*: the reference is
+the sd along that direction of the uniform prior restricted to the slab the pinned directions
+leave (±2 posterior sd about the posterior mean on each pinned direction), not the whole
+cube's 1/√12. Where a free plane cuts a corner of the box (one response of w·u with w·θ*
+small), the posterior is spread over all of the small polygon the box leaves, yet its sd is
+well below 0.8/√12; the box, not the data, bounds it, so it is free. A factor whose unit vector lies
 mostly in the free directions (share φ >= 0.9) is *undetermined*, one with φ <= 0.1
 *determined*, else *determined only in combination* (a ridge: on y = f(u1 + u2) the
 direction (1, −1)/√2 is free and both factors are determined only in combination, although
@@ -45,7 +50,12 @@ from typing import Any
 
 import numpy as np
 
-from demcal.doe.bayes.likelihood import Observation, log_likelihood, observation_arrays
+from demcal.doe.bayes.likelihood import (
+    Observation,
+    discrepancy_scales,
+    log_likelihood,
+    observation_arrays,
+)
 from demcal.doe.bayes.space import Space, space_filling
 from demcal.errors import ParameterError
 
@@ -126,6 +136,7 @@ def sample_posterior(
     st = settings or MCMCSettings()
     k = space.dim
     values, se = observation_arrays(observations)
+    lam = discrepancy_scales(observations)
     nw = st.n_walkers or max(64, 8 * k)
     nw += nw % 2
 
@@ -135,7 +146,7 @@ def sample_posterior(
         inside = np.all((U >= 0.0) & (U <= 1.0), axis=1)
         if inside.any():
             mu, var = predict(U[inside])
-            out[inside] = log_likelihood(mu, var, values, se)
+            out[inside] = log_likelihood(mu, var, values, se, lam)
         return out
 
     n_ens = max(1, min(st.ensembles, nw // (2 * k + 2)))
@@ -237,16 +248,18 @@ def summarize(space: Space, unit: np.ndarray) -> dict[str, dict[str, Any]]:
 
 def identifiability(u: np.ndarray, names: Sequence[str]) -> dict[str, Any]:
     """What the data pin down, from posterior samples ``u`` (n, k) in the unit cube (module
-    doc): the eigen-directions of their covariance, *pinned* (sd <= 0.8 × the prior's 1/√12)
-    or *free*; factor i's free share φ_i = Σ_{free} v_ik² and its status (undetermined for
-    φ_i >= 0.9, determined for φ_i <= 0.1, else determined only in combination, with the
-    factors it trades off with); ``free_directions``: the free eigenvectors, (k, d) as lists."""
+    doc): the eigen-directions of their covariance, *pinned* or *free* (sd > 0.8 × the box's
+    reference sd, :func:`box_reference_sd`); factor i's free share φ_i = Σ_{free} v_ik² and its
+    status (undetermined for φ_i >= 0.9, determined for φ_i <= 0.1, else determined only in
+    combination, with the factors it trades off with); ``free_directions``: the free
+    eigenvectors, (k, d) as lists."""
     u = np.atleast_2d(np.asarray(u, float))
     k = u.shape[1]
     cov = np.atleast_2d(np.cov(u, rowvar=False))
     w, v = np.linalg.eigh(cov)
     sd = np.sqrt(np.maximum(w, 0.0))
-    free = [j for j in range(k) if sd[j] > UNCONSTRAINED_RATIO * PRIOR_SD]
+    ref = box_reference_sd(u.mean(axis=0), v, sd)
+    free = [j for j in range(k) if sd[j] > UNCONSTRAINED_RATIO * ref[j]]
     corr = np.corrcoef(u, rowvar=False) if k > 1 else np.ones((1, 1))
     factors = {}
     for i, f in enumerate(names):
@@ -272,6 +285,8 @@ def identifiability(u: np.ndarray, names: Sequence[str]) -> dict[str, Any]:
         directions.append(
             {
                 "sd_over_prior_sd": float(sd[j] / PRIOR_SD),
+                "sd_over_box_sd": float(sd[j] / ref[j]),
+                "box_sd_over_prior_sd": float(ref[j] / PRIOR_SD),
                 "pinned": j not in free,
                 "combination": {f: float(vec[i]) for i, f in enumerate(names)},
             }
@@ -284,6 +299,41 @@ def identifiability(u: np.ndarray, names: Sequence[str]) -> dict[str, Any]:
         "correlation": np.asarray(corr).tolist(),
         "why": (
             f"{k - len(free)} of {k} posterior directions pinned (sd <= "
-            f"{UNCONSTRAINED_RATIO:g} × the prior's, unit cube), {len(free)} free"
+            f"{UNCONSTRAINED_RATIO:g} × what the box allows along it, unit cube), "
+            f"{len(free)} free"
         ),
     }
+
+
+#: uniform prior points (per dimension, seeded) of :func:`box_reference_sd`
+_PRIOR_POINTS: dict[int, np.ndarray] = {}
+#: prior points a slab must keep for its sd to be used (else the slab is widened)
+_MIN_IN_SLAB = 400
+
+
+def box_reference_sd(mean: np.ndarray, vecs: np.ndarray, sd: np.ndarray) -> np.ndarray:
+    """sd along each eigen-direction (columns of ``vecs``, posterior sds ``sd``) that the box
+    alone allows: the uniform prior (200 000 seeded points) restricted to the slab
+    |v_p·(x − mean)| <= 2 sd_p on every direction p already pinned, taking the directions in
+    order of increasing posterior sd; a direction is pinned when its sd is <= 0.8 × this
+    reference. A slab that keeps fewer than 400 prior points is widened (×2, up to ×16);
+    beyond that the whole cube's 1/√12 is the reference (the rule before issue 27)."""
+    k = vecs.shape[0]
+    X = _PRIOR_POINTS.get(k)
+    if X is None:
+        X = _PRIOR_POINTS[k] = np.random.default_rng(20261221).random((200_000, k))
+    Z = (X - np.asarray(mean, float)) @ vecs
+    ref = np.full(k, PRIOR_SD)
+    pinned: list[int] = []
+    for j in np.argsort(sd):
+        if pinned:
+            for c in (2.0, 4.0, 8.0, 16.0):
+                keep = np.all(np.abs(Z[:, pinned]) <= c * sd[pinned], axis=1)
+                if keep.sum() >= _MIN_IN_SLAB:
+                    ref[j] = float(np.std(Z[keep, j]))
+                    break
+        else:
+            ref[j] = float(np.std(Z[:, j]))
+        if not sd[j] > UNCONSTRAINED_RATIO * ref[j]:
+            pinned.append(int(j))
+    return ref
