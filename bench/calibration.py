@@ -152,10 +152,17 @@ class Harness:
 
 
 # ---------------------------------------------------------------------- methods
-def method_bayesian(h: Harness, batch: int, seed: int, stop_ratio: float = 0.25) -> dict[str, Any]:
+def method_bayesian(
+    h: Harness, batch: int, seed: int, stop_ratio: float = 0.25, discrepancy: float = 0.0
+) -> dict[str, Any]:
+    """The route; ``discrepancy`` > 0 turns on its discrepancy term with the half-normal prior
+    scale λ_j = discrepancy × |y_j| (demcal.doe.bayes.likelihood)."""
     k, r = h.p.k, h.p.r
     space = Space([Parameter(f"u{i + 1}", 0.0, 1.0) for i in range(k)])
-    obs = [Observation(f"y{j + 1}", float(h.y[j]), float(h.se[j])) for j in range(r)]
+    obs = [
+        Observation(f"y{j + 1}", float(h.y[j]), float(h.se[j]), discrepancy * abs(float(h.y[j])))
+        for j in range(r)
+    ]
     st = BayesSettings(
         seed=seed,
         batch=batch,
@@ -665,7 +672,16 @@ def main(argv: list[str] | None = None) -> int:
         help="no runs: aggregate the --rows files of earlier invocations (seeds pooled)",
     )
     ap.add_argument("--exact-cache", default="", help="JSON file: exact posteriors' scores")
+    ap.add_argument(
+        "--discrepancy",
+        type=float,
+        default=0.0,
+        help="the route's discrepancy term: prior scale as a fraction of |y_j| (0: off); its "
+        "rows are named bayesian_discrepancy",
+    )
     a = ap.parse_args(argv)
+    if not (np.isfinite(a.discrepancy) and a.discrepancy >= 0.0):
+        ap.error(f"--discrepancy: {a.discrepancy} is not a fraction >= 0 of the measured value")
     if a.merge:
         return merge(a.merge, a.json)
     if a.confirm < 3:
@@ -717,7 +733,9 @@ def main(argv: list[str] | None = None) -> int:
                 inst = Instance(p, s)
                 h = Harness(inst, budget, a.confirm)
                 if m == "bayesian":
-                    out = method_bayesian(h, a.batch, seed=s, stop_ratio=a.stop_ratio)
+                    out = method_bayesian(
+                        h, a.batch, seed=s, stop_ratio=a.stop_ratio, discrepancy=a.discrepancy
+                    )
                 elif m == "chain":
                     out = method_chain(h, work)
                 elif m == "least_squares":
@@ -725,6 +743,8 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     out = method_sobol_best(h, seed=s)
                 rows.append({"seed": s, **score(inst, out, h, widths[s], frees[s])})
+            if m == "bayesian" and a.discrepancy > 0:
+                m = "bayesian_discrepancy"
             methods[m] = aggregate(rows, p, with_runs=True)
             methods[m]["wall_s"] = round(time.perf_counter() - tm, 1)
             rows_p[m] = rows
@@ -766,6 +786,7 @@ def main(argv: list[str] | None = None) -> int:
             "confirm_packings": a.confirm,
             "bayes_batch": a.batch,
             "bayes_stop_ratio": a.stop_ratio,
+            "bayes_discrepancy": a.discrepancy,
             "bootstrap_resamples": 2000,
             "packing_correlation": 0.6,
         },
@@ -817,9 +838,11 @@ def merge(files: list[str], as_json: bool) -> int:
     aggregate as ``--json`` does, with the seeds of each method."""
     pooled: dict[str, dict[str, dict[int, dict]]] = {}
     meta: dict[str, Any] = {}
+    settings_by_file: dict[str, Any] = {}
     for f in files:
         d = json.loads(Path(f).read_text())
         meta.update(d.get("_meta", {}))
+        settings_by_file[Path(f).name] = d.get("_meta", {}).get("settings", {})
         for name, by_m in d.items():
             if name == "_meta":
                 continue
@@ -846,6 +869,7 @@ def merge(files: list[str], as_json: bool) -> int:
         "cases": cases,
         "exact_posterior": exact,
         "settings": meta.get("settings", {}),
+        "settings_by_file": settings_by_file,
     }
     print(
         json.dumps(out, default=_jsonable)

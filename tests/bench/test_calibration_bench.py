@@ -80,3 +80,14 @@ def test_bootstrap_median_counts_not_reached_as_infinite():
     assert b["value"] is None and b["ci95"][1] is None
     f = boot([1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0], "mean")
     assert f["value"] == pytest.approx(3 / 7) and 0.0 <= f["ci95"][0] < 3 / 7 < f["ci95"][1] <= 1
+
+
+def test_discrepancy_flag_refuses_a_negative_fraction(capsys):
+    """--discrepancy is a fraction >= 0 of the measured value; -0.1 is refused, naming it."""
+    from calibration import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--discrepancy", "-0.1", "--seeds", "1"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--discrepancy" in err and "-0.1" in err and ">= 0" in err

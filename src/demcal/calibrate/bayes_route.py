@@ -267,8 +267,9 @@ def _predictive(camp: Campaign, result: Any, space: Space, d: dict[str, Any]) ->
 def posterior_identifiability(u: np.ndarray, names: list[str]) -> dict[str, Any]:
     """What the measured responses pin down, from posterior samples ``u`` (n, k) in the unit
     cube: :func:`demcal.doe.bayes.sampler.identifiability` (eigen-directions of the samples'
-    covariance, pinned for sd <= 0.8 × the prior's 1/√12, else free; factor statuses from the
-    free shares with the thresholds of :func:`demcal.calibrate.multi.identifiability`)."""
+    covariance, pinned for sd <= 0.8 × what the box allows along them, else free; factor
+    statuses from the free shares with the thresholds of
+    :func:`demcal.calibrate.multi.identifiability`)."""
     from demcal.doe.bayes.sampler import identifiability
 
     return identifiability(u, names)
