@@ -153,7 +153,12 @@ class Harness:
 
 # ---------------------------------------------------------------------- methods
 def method_bayesian(
-    h: Harness, batch: int, seed: int, stop_ratio: float = 0.25, discrepancy: float = 0.0
+    h: Harness,
+    batch: int,
+    seed: int,
+    stop_ratio: float = 0.25,
+    discrepancy: float = 0.0,
+    stop_at: str = "posterior",
 ) -> dict[str, Any]:
     """The route; ``discrepancy`` > 0 turns on its discrepancy term with the half-normal prior
     scale λ_j = discrepancy × |y_j| (demcal.doe.bayes.likelihood)."""
@@ -169,6 +174,7 @@ def method_bayesian(
         max_runs=h.budget,
         confirm_replicates=h.n_confirm,
         stop_ratio=stop_ratio,
+        stop_at=stop_at,
         n_restarts=0,
         steering=MCMCSettings(n_walkers=32, n_steps=100, burn=40, thin=2, ensembles=1),
         mcmc=MCMCSettings(n_walkers=64, n_steps=400, burn=150, thin=2),
@@ -679,6 +685,13 @@ def main(argv: list[str] | None = None) -> int:
         help="the route's discrepancy term: prior scale as a fraction of |y_j| (0: off); its "
         "rows are named bayesian_discrepancy",
     )
+    ap.add_argument(
+        "--stop-at",
+        default="posterior",
+        choices=("posterior", "point"),
+        help="the route's stop_at: rho from the posterior mean of the surrogate variance, or "
+        "at the point a confirmation would run",
+    )
     a = ap.parse_args(argv)
     if not (np.isfinite(a.discrepancy) and a.discrepancy >= 0.0):
         ap.error(f"--discrepancy: {a.discrepancy} is not a fraction >= 0 of the measured value")
@@ -734,7 +747,12 @@ def main(argv: list[str] | None = None) -> int:
                 h = Harness(inst, budget, a.confirm)
                 if m == "bayesian":
                     out = method_bayesian(
-                        h, a.batch, seed=s, stop_ratio=a.stop_ratio, discrepancy=a.discrepancy
+                        h,
+                        a.batch,
+                        seed=s,
+                        stop_ratio=a.stop_ratio,
+                        discrepancy=a.discrepancy,
+                        stop_at=a.stop_at,
                     )
                 elif m == "chain":
                     out = method_chain(h, work)
@@ -786,6 +804,7 @@ def main(argv: list[str] | None = None) -> int:
             "confirm_packings": a.confirm,
             "bayes_batch": a.batch,
             "bayes_stop_ratio": a.stop_ratio,
+            "bayes_stop_at": a.stop_at,
             "bayes_discrepancy": a.discrepancy,
             "bootstrap_resamples": 2000,
             "packing_correlation": 0.6,

@@ -260,3 +260,29 @@ def test_loop_is_deterministic_and_refuses_a_foreign_request():
     res = a.result()
     # the answer u = 0.5: inside the 95 % interval
     assert res.summary["u"]["q025"] < 0.5 < res.summary["u"]["q975"]
+
+
+def test_stop_at_point_uses_the_surrogate_variance_at_the_confirmation_point():
+    """stop_at = "point": ρ_j = σ_j²(u*)/D_j, u* the steering posterior's highest-density
+    sample and D_j = se_j² + s_j²/n_conf (s_j² the centre replicates' pooled variance);
+    "posterior" keeps E_post[σ_j²]/D_j; both are in the history; any other value is refused."""
+    space = Space([Parameter("u1", 0.0, 1.0), Parameter("u2", 0.0, 1.0)])
+    rng = np.random.default_rng(1)
+    for stop_at in ("point", "posterior"):
+        cal = BayesianCalibration(
+            space,
+            [Observation("y", 14.0, 0.2)],
+            BayesSettings(seed=2, replicates=3, max_runs=30, stop_at=stop_at),
+        )
+        req = cal.ask()
+        U = req.unit
+        cal.tell(req, 10 + 4 * (U[:, :1] + U[:, 1:]) + 0.3 * rng.standard_normal((len(U), 1)))
+        h = cal.history[0]
+        _, var = cal.surrogate.predict(cal.posterior.best()[None, :])
+        s2, _ = cal.replicate_variance()
+        D = 0.2**2 + s2[0] / cal.settings.confirm_replicates
+        assert h["surrogate_variance_ratio_point"][0] == pytest.approx(var[0, 0] / D, rel=1e-9)
+        key = f"surrogate_variance_ratio_{stop_at}"
+        assert h["surrogate_variance_ratio"] == h[key]
+    with pytest.raises(ParameterError, match="stop_at"):
+        BayesSettings(stop_at="mean")

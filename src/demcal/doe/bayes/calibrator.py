@@ -10,7 +10,10 @@ Order of work::
               (MCMC on the surrogate), compute the stop criterion, per measured index j:
                   ρ_j = E_posterior[σ_j²(u)] / D_j,
               the surrogate's variance in the region the data allow against what a
-              confirmation can resolve: D_j = se_j² + s_j²/n_conf (``stop_reference =
+              confirmation can resolve (``stop_at = "point"``: σ_j²(u*)/D_j at the point a
+              confirmation would run, the posterior's highest-density sample u*; on an
+              undetermined plane the posterior mean of σ² stays large however many runs
+              lie near u*): D_j = se_j² + s_j²/n_conf (``stop_reference =
               "confirmation"``, the default; s_j² the replicates' pooled variance, the
               surrogate's noise where there are none) or D_j = se_j² ("measurement": the
               surrogate as sure as the lab, which takes of the order of (τ/se)² runs near the
@@ -79,6 +82,7 @@ class BayesSettings:
     mcmc: MCMCSettings = field(default_factory=MCMCSettings)
     steering: MCMCSettings = STEERING_MCMC
     stop_reference: str = "confirmation"
+    stop_at: str = "posterior"
 
     def __post_init__(self) -> None:
         if self.design not in DESIGNS:
@@ -94,6 +98,8 @@ class BayesSettings:
             raise ParameterError(
                 "stop_reference", self.stop_reference, '"confirmation" or "measurement"'
             )
+        if self.stop_at not in ("posterior", "point"):
+            raise ParameterError("stop_at", self.stop_at, '"posterior" or "point"')
 
     def initial_size(self, k: int) -> int:
         return self.n_initial or max(6, 2 * k)
@@ -241,7 +247,10 @@ class BayesianCalibration:
         s2, df = self.replicate_variance()
         n_conf = s.confirm_replicates
         ref = self.se**2 + (s2 / n_conf if s.stop_reference == "confirmation" else 0.0)
-        ratio = (np.mean(var, axis=0) / ref).tolist()
+        ratio_post = np.mean(var, axis=0) / ref
+        _, var_best = sur.predict(self.posterior.best()[None, :])
+        ratio_point = var_best[0] / ref
+        ratio = (ratio_point if s.stop_at == "point" else ratio_post).tolist()
         tau2 = sur.noise_variance
         entry: dict[str, Any] = {
             "iteration": self.iteration,
@@ -251,6 +260,8 @@ class BayesianCalibration:
             "points": self.space.as_dicts(request.actual),
             "responses": [[_num(v) for v in row] for row in Y],
             "surrogate_variance_ratio": ratio,
+            "surrogate_variance_ratio_posterior": ratio_post.tolist(),
+            "surrogate_variance_ratio_point": ratio_point.tolist(),
             "noise_sd": np.sqrt(tau2).tolist(),
             "posterior_mean": {
                 n: float(v) for n, v in zip(self.space.names, self.posterior.actual.mean(axis=0))
