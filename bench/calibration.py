@@ -35,6 +35,9 @@ drawn from the seed; the same for every method):
     Uncertainty: the runs with that misfit below χ²_{r, 0.95} (rejection ABC on the runs).
   - ``exact``: the posterior with the true model mean f (no surrogate) and the same likelihood
     N(y | f(θ), se²) (MCMC) — the reference for coverage and width; no runs.
+  - ``bayesian_discrepancy`` (``--discrepancy η`` > 0): the route with its discrepancy term,
+    half-normal prior scale λ_j = η |y_j| (demcal.doe.bayes.likelihood); a user's judgement
+    about the model class, so a separate row, not the default route.
 
 * **Scores** per method: ``runs_median`` with a bootstrap 95 % interval (2000 resamples of
   the seeds), ``reached_fraction``; ``coverage_per_factor`` (the fraction of factor × seed
@@ -43,8 +46,9 @@ drawn from the seed; the same for every method):
   own distances; for the chain: all its one-factor intervals at once), each with its interval;
   ``width_ratio_median`` (mean 95 % interval width in the unit cube over the exact posterior's);
   ``named_undetermined`` on non-identifiable problems (the fraction of seeds whose free
-  directions — eigen-directions of the posterior covariance with sd > 0.8 × the prior's,
-  demcal.doe.bayes.sampler.identifiability — have the dimension of the problem's undetermined
+  directions — eigen-directions of the posterior covariance with sd > 0.8 × what the box
+  allows along them, demcal.doe.bayes.sampler.identifiability, for every method with samples;
+  the chain's own Jacobian directions — have the dimension of the problem's undetermined
   subspace at θ* and lie within 30° of it, largest principal angle); ``heldout_coverage`` on the
   discrepancy problem (the held-out lab means inside the 95 % predictive interval of the mean of
   the lab's trials: the model's mean f_v at 200 posterior draws plus N(0, se_v²); the model mean
