@@ -35,6 +35,9 @@ drawn from the seed; the same for every method):
     Uncertainty: the runs with that misfit below χ²_{r, 0.95} (rejection ABC on the runs).
   - ``exact``: the posterior with the true model mean f (no surrogate) and the same likelihood
     N(y | f(θ), se²) (MCMC) — the reference for coverage and width; no runs.
+  - ``bayesian_discrepancy`` (``--discrepancy η`` > 0): the route with its discrepancy term,
+    half-normal prior scale λ_j = η |y_j| (demcal.doe.bayes.likelihood); a user's judgement
+    about the model class, so a separate row, not the default route.
 
 * **Scores** per method: ``runs_median`` with a bootstrap 95 % interval (2000 resamples of
   the seeds), ``reached_fraction``; ``coverage_per_factor`` (the fraction of factor × seed
@@ -43,8 +46,9 @@ drawn from the seed; the same for every method):
   own distances; for the chain: all its one-factor intervals at once), each with its interval;
   ``width_ratio_median`` (mean 95 % interval width in the unit cube over the exact posterior's);
   ``named_undetermined`` on non-identifiable problems (the fraction of seeds whose free
-  directions — eigen-directions of the posterior covariance with sd > 0.8 × the prior's,
-  demcal.doe.bayes.sampler.identifiability — have the dimension of the problem's undetermined
+  directions — eigen-directions of the posterior covariance with sd > 0.8 × what the box
+  allows along them, demcal.doe.bayes.sampler.identifiability, for every method with samples;
+  the chain's own Jacobian directions — have the dimension of the problem's undetermined
   subspace at θ* and lie within 30° of it, largest principal angle); ``heldout_coverage`` on the
   discrepancy problem (the held-out lab means inside the 95 % predictive interval of the mean of
   the lab's trials: the model's mean f_v at 200 posterior draws plus N(0, se_v²); the model mean
@@ -152,16 +156,29 @@ class Harness:
 
 
 # ---------------------------------------------------------------------- methods
-def method_bayesian(h: Harness, batch: int, seed: int, stop_ratio: float = 0.25) -> dict[str, Any]:
+def method_bayesian(
+    h: Harness,
+    batch: int,
+    seed: int,
+    stop_ratio: float = 0.25,
+    discrepancy: float = 0.0,
+    stop_at: str = "posterior",
+) -> dict[str, Any]:
+    """The route; ``discrepancy`` > 0 turns on its discrepancy term with the half-normal prior
+    scale λ_j = discrepancy × |y_j| (demcal.doe.bayes.likelihood)."""
     k, r = h.p.k, h.p.r
     space = Space([Parameter(f"u{i + 1}", 0.0, 1.0) for i in range(k)])
-    obs = [Observation(f"y{j + 1}", float(h.y[j]), float(h.se[j])) for j in range(r)]
+    obs = [
+        Observation(f"y{j + 1}", float(h.y[j]), float(h.se[j]), discrepancy * abs(float(h.y[j])))
+        for j in range(r)
+    ]
     st = BayesSettings(
         seed=seed,
         batch=batch,
         max_runs=h.budget,
         confirm_replicates=h.n_confirm,
         stop_ratio=stop_ratio,
+        stop_at=stop_at,
         n_restarts=0,
         steering=MCMCSettings(n_walkers=32, n_steps=100, burn=40, thin=2, ensembles=1),
         mcmc=MCMCSettings(n_walkers=64, n_steps=400, burn=150, thin=2),
@@ -665,7 +682,23 @@ def main(argv: list[str] | None = None) -> int:
         help="no runs: aggregate the --rows files of earlier invocations (seeds pooled)",
     )
     ap.add_argument("--exact-cache", default="", help="JSON file: exact posteriors' scores")
+    ap.add_argument(
+        "--discrepancy",
+        type=float,
+        default=0.0,
+        help="the route's discrepancy term: prior scale as a fraction of |y_j| (0: off); its "
+        "rows are named bayesian_discrepancy",
+    )
+    ap.add_argument(
+        "--stop-at",
+        default="posterior",
+        choices=("posterior", "point"),
+        help="the route's stop_at: rho from the posterior mean of the surrogate variance, or "
+        "at the point a confirmation would run",
+    )
     a = ap.parse_args(argv)
+    if not (np.isfinite(a.discrepancy) and a.discrepancy >= 0.0):
+        ap.error(f"--discrepancy: {a.discrepancy} is not a fraction >= 0 of the measured value")
     if a.merge:
         return merge(a.merge, a.json)
     if a.confirm < 3:
@@ -717,7 +750,14 @@ def main(argv: list[str] | None = None) -> int:
                 inst = Instance(p, s)
                 h = Harness(inst, budget, a.confirm)
                 if m == "bayesian":
-                    out = method_bayesian(h, a.batch, seed=s, stop_ratio=a.stop_ratio)
+                    out = method_bayesian(
+                        h,
+                        a.batch,
+                        seed=s,
+                        stop_ratio=a.stop_ratio,
+                        discrepancy=a.discrepancy,
+                        stop_at=a.stop_at,
+                    )
                 elif m == "chain":
                     out = method_chain(h, work)
                 elif m == "least_squares":
@@ -725,6 +765,8 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     out = method_sobol_best(h, seed=s)
                 rows.append({"seed": s, **score(inst, out, h, widths[s], frees[s])})
+            if m == "bayesian" and a.discrepancy > 0:
+                m = "bayesian_discrepancy"
             methods[m] = aggregate(rows, p, with_runs=True)
             methods[m]["wall_s"] = round(time.perf_counter() - tm, 1)
             rows_p[m] = rows
@@ -766,6 +808,8 @@ def main(argv: list[str] | None = None) -> int:
             "confirm_packings": a.confirm,
             "bayes_batch": a.batch,
             "bayes_stop_ratio": a.stop_ratio,
+            "bayes_stop_at": a.stop_at,
+            "bayes_discrepancy": a.discrepancy,
             "bootstrap_resamples": 2000,
             "packing_correlation": 0.6,
         },
@@ -817,9 +861,11 @@ def merge(files: list[str], as_json: bool) -> int:
     aggregate as ``--json`` does, with the seeds of each method."""
     pooled: dict[str, dict[str, dict[int, dict]]] = {}
     meta: dict[str, Any] = {}
+    settings_by_file: dict[str, Any] = {}
     for f in files:
         d = json.loads(Path(f).read_text())
         meta.update(d.get("_meta", {}))
+        settings_by_file[Path(f).name] = d.get("_meta", {}).get("settings", {})
         for name, by_m in d.items():
             if name == "_meta":
                 continue
@@ -846,6 +892,7 @@ def merge(files: list[str], as_json: bool) -> int:
         "cases": cases,
         "exact_posterior": exact,
         "settings": meta.get("settings", {}),
+        "settings_by_file": settings_by_file,
     }
     print(
         json.dumps(out, default=_jsonable)
