@@ -111,6 +111,11 @@ def test_bayesian_route_campaign(tmp_path):
     for p in s["predictive"].values():
         assert p["n"] == 3 and p["q025"] < p["mean"] < p["q975"]
     assert abs(s["predictive"]["compression"]["mean"] - MEASURED[1]) < 3.0
+    # the interval is for the lab's mean: the fitted tests carry their measured standard error,
+    # a test outside the likelihood none (the interval of the model's mean)
+    assert s["predictive"]["shear_flat"]["lab_std_error"] == 0.3
+    assert s["predictive"]["shear_arc"]["lab_std_error"] is None
+    assert s["predictive"]["shear_arc"]["n_point"] == 0
     b = s["bayesian"]
     assert b["reason"] in ("confirmed", "budget")
     # runs: each point runs both tests; plus 3 draws x 3 validation tests
@@ -158,3 +163,48 @@ def test_both_routes_side_by_side(tmp_path):
 
     text = write_report(out)["markdown"].read_text()
     assert "The paper's chain and the Bayesian route" in text
+
+
+def test_lab_mean_interval_closed_form():
+    """ȳ ± t(0.975, n−1) √(max(0, s² − τ̂²) + se² + s²/n) (bayes_route.lab_mean_interval)."""
+    from scipy import stats
+
+    from demcal.calibrate.bayes_route import lab_mean_interval
+
+    ys, zs, se = [10.0, 12.0, 11.0, 15.0], [11.0, 12.0, 13.0], 0.5
+    r = lab_mean_interval(ys, zs, se)
+    s2, tau2 = 14.0 / 3.0, 1.0  # sample variances (ddof 1)
+    half = stats.t.ppf(0.975, 3) * (s2 - tau2 + se**2 + s2 / 4) ** 0.5
+    assert r["mean"] == pytest.approx(12.0, abs=1e-12)
+    assert r["q975"] - r["mean"] == pytest.approx(half, rel=1e-12)
+    assert r["packing_sd"] == pytest.approx(1.0, rel=1e-12)
+    # scatter larger than the draws' spread: V_f floored at 0
+    assert lab_mean_interval(ys, [0.0, 10.0], se)["model_mean_sd"] == 0.0
+
+
+def test_lab_mean_interval_covers_the_lab_mean():
+    """Coverage of the lab's mean, by simulation: the truth θ* drawn from the same posterior as
+    the draws (so a calibrated interval covers 95 %), a linear model f, packing scatter τ five
+    times the posterior sd of f and six times the lab's se (the FTB regime: packing CV 10-20 %
+    against a lab se of 2 %). The one-bulb interval (a new run) over-covers there; the lab-mean
+    interval is near nominal and narrower."""
+    import numpy as np
+
+    from demcal.calibrate.bayes_route import lab_mean_interval, predictive_interval
+
+    rng = np.random.default_rng(27)
+    reps, n, m, vf, tau, se = 3000, 8, 3, 1.0, 5.0, 0.8
+    hit = hit1 = 0
+    w = w1 = 0.0
+    for _ in range(reps):
+        lab = 40.0 + vf**0.5 * rng.standard_normal() + se * rng.standard_normal()
+        ys = 40.0 + vf**0.5 * rng.standard_normal(n) + tau * rng.standard_normal(n)
+        zs = 40.0 + tau * rng.standard_normal(m)
+        r, o = lab_mean_interval(list(ys), list(zs), se), predictive_interval(list(ys))
+        hit += r["q025"] <= lab <= r["q975"]
+        hit1 += o["q025"] <= lab <= o["q975"]
+        w += r["q975"] - r["q025"]
+        w1 += o["q975"] - o["q025"]
+    # nominal 0.95; Monte Carlo sd 0.004; measured 0.965 (docstring)
+    assert 0.94 <= hit / reps <= 0.985
+    assert hit1 / reps >= 0.99 and w < 0.8 * w1

@@ -14,11 +14,16 @@ Order of work (:func:`run_bayesian`)::
               flat marginals named; the surrogate's predictive of each measured index
               -> stage decision "bayesian"
     predict   every validation test at `posterior_draws` posterior draws, each its own packing
-              seed, in parallel (stage "predictive"): mean and 95 % prediction interval
-              mean ± t_{0.975, n−1} · sd · √(1 + 1/n) beside the measured value
+              seed, and (validation.replicates >= 2) at the point estimate on that many
+              packings, in parallel (stage "predictive"): the 95 % interval of the *lab's mean*
+              (:func:`lab_mean_interval`: the posterior spread of the model's mean, the lab's
+              standard error, the draws' own sampling error; the packing scatter taken out
+              with the replicates) beside the measured value, and the prediction interval of
+              one new bulb, mean ± t_{0.975, n−1} · sd · √(1 + 1/n)
 
 Seeds: the i-th run of the route (counting from 0 over every point asked) has packing seed
-``campaign.seed + i``, predictive draw d ``campaign.seed + 100000 + d``: every run its own packing,
+``campaign.seed + i``, predictive draw d ``campaign.seed + 100000 + d``, the point estimate's
+replicate q ``campaign.seed + 100500 + q``: every run its own packing,
 so the GP's noise term is the packing scatter and the posterior is about the mean over packings
 (common random numbers, as the chain uses, would tie the calibration to one packing). The loop
 is a deterministic function of the stored responses, so a rerun on the same folder replays it and
@@ -121,12 +126,26 @@ def settings_of(cfg: CampaignConfig, workers: int) -> BayesSettings:
     )
 
 
+#: packing-seed offset of the point estimate's replicates in the predictive stage (draws use
+#: 100000 + d, d < posterior_draws <= 100)
+POINT_SEED_OFFSET = 100_500
+
+
+def point_replicates(cfg: CampaignConfig) -> int:
+    """Runs of each validation test at the point estimate (validation.replicates when >= 2:
+    they measure the packing scatter that :func:`lab_mean_interval` takes out; else none)."""
+    n = cfg.validation.replicates
+    return n if n >= 2 else 0
+
+
 def plan(cfg: CampaignConfig) -> dict[str, int]:
     """Runs of the route at most: the budget times the tests per point; the predictive."""
     tests = {r["test"] for r in responses(cfg)}
     out = {STAGE: cfg.strategy.max_runs * len(tests)}
     if cfg.stages.validation.enabled:
-        out[PREDICTIVE] = cfg.strategy.posterior_draws * len(validation_tests(cfg))
+        out[PREDICTIVE] = (cfg.strategy.posterior_draws + point_replicates(cfg)) * len(
+            validation_tests(cfg)
+        )
     return out
 
 
@@ -224,24 +243,49 @@ def _predictive(camp: Campaign, result: Any, space: Space, d: dict[str, Any]) ->
     st = cfg.strategy
     seed0 = cfg.campaign.seed
     draws = space.from_unit(result.posterior.draws(st.posterior_draws, seed=seed0 + 11))
+    n_rep = point_replicates(cfg)
+    point = camp._point(result.point_estimate)
     tests = validation_tests(cfg)
     pts = []
     for t in tests:
         for i, x in enumerate(draws):
             vals = camp._point(dict(zip(space.names, (float(v) for v in x))))
             pts.append(Point(f"draw{i + 1}", vals, t, 0, seed0 + 100000 + i))
+        for q in range(n_rep):
+            pts.append(Point(f"point{q + 1}", point, t, 0, seed0 + POINT_SEED_OFFSET + q))
     res = camp.evaluate(PREDICTIVE, pts)
     meas = cfg.validation.measured
     table: dict[str, Any] = {}
     nd = len(draws)
+    per = nd + n_rep
     fitted = {r["test"] for r in d["responses"]}
     for k, t in enumerate(tests):
-        ys = [camp._response(r, t) for r in res[k * nd : (k + 1) * nd]]
+        block = res[k * per : (k + 1) * per]
+        ys = [camp._response(r, t) for r in block[:nd]]
+        zs = [camp._response(r, t) for r in block[nd:]]
         key = "compression_rupture_N" if t == "compression" else f"{t}_N"
         m = getattr(meas, key, None)
-        table[t] = {**predictive_interval([v for v in ys if v is not None]), "values": ys}
+        index = camp.resolver.index(t)
+        se_lab = next(
+            (
+                float(r["std_error"])
+                for r in d["responses"]
+                if r["test"] == t and r["index"] == index and r.get("std_error")
+            ),
+            None,
+        )
+        one = predictive_interval([v for v in ys if v is not None])
+        lab = lab_mean_interval(
+            [v for v in ys if v is not None], [v for v in zs if v is not None], se_lab
+        )
+        table[t] = {
+            **lab,
+            "values": ys,
+            "point_values": zs,
+            "one_bulb": {k2: one[k2] for k2 in ("mean", "sd", "q025", "q975")},
+        }
         table[t]["measured"] = m
-        table[t]["index"] = camp.resolver.index(t)
+        table[t]["index"] = index
         table[t]["fitted"] = t in fitted
         mean = table[t]["mean"]
         table[t]["rel_error"] = abs(mean - m) / m if (m and mean is not None) else None
@@ -255,13 +299,66 @@ def _predictive(camp: Campaign, result: Any, space: Space, d: dict[str, Any]) ->
         "done",
         {
             "draws": space.as_dicts(draws),
+            "point": result.point_estimate,
+            "point_replicates": n_rep,
             "tests": table,
             "why": (
-                f"{nd} simulations per test at posterior draws; 95 % prediction interval "
-                "mean ± t(0.975, n−1)·sd·√(1 + 1/n)"
+                f"{nd} simulations per test at posterior draws"
+                + (f" and {n_rep} at the point estimate" if n_rep else "")
+                + "; 95 % interval of the lab's mean: ȳ ± t(0.975, n−1)·√(V_f + se_lab² + s²/n), "
+                "V_f = max(0, s² − τ²) the posterior spread of the model's mean (τ² the point "
+                "estimate's packing scatter; without replicates V_f = s², which keeps the "
+                "scatter in), se_lab the measured response's standard error where it is in "
+                "the likelihood (else 0: the interval of the model's mean); one_bulb: "
+                "ȳ ± t(0.975, n−1)·s·√(1 + 1/n), one new simulated bulb"
             ),
         },
     )
+
+
+def lab_mean_interval(
+    ys: list[float], zs: list[float], se_lab: float | None, level: float = 0.95
+) -> dict[str, Any]:
+    """Interval for the mean of the lab's trials of a validation test (force, N).
+
+    ``ys``: one simulation at each of n posterior draws θ_d (each its own packing), so
+    y_d = f(θ_d) + ε_d with Var y = V_f + τ², V_f the posterior variance of the model's mean
+    f(θ) over packings and τ² the packing scatter; ``zs``: simulations at one point (the point
+    estimate) on m packings, whose variance estimates τ² (m >= 2). The lab's mean is
+    f(θ*) + e, Var e = se_lab², so with ȳ, s² the draws' mean and variance
+
+        ȳ ± t_{1−α/2, ν} √(V̂_f + se_lab² + s²/n),   V̂_f = max(0, s² − τ̂²)
+
+    (s²/n: ȳ's own error; t with the n − 1 degrees of freedom of s²). Its coverage of the lab's
+    mean, measured by simulation (tests/calibrate/test_bayes_route.py, docs/bayes.md): 0.92–0.97
+    for n = 4–20 draws, m = 3–5 replicates, τ²/V_f from 0.16 to 25 (Welch–Satterthwaite
+    degrees of freedom for the τ̂² subtracted were tried: wider and no better, 0.92–0.96).
+    Without ``zs`` τ̂² = 0 (V̂_f = s²: the packing scatter stays in, a wider interval); without
+    ``se_lab`` (a test not in the likelihood, no lab scatter known) e = 0: the interval of
+    the model's mean, named so in ``lab_std_error`` = None."""
+    a = np.asarray(ys, float)
+    z = np.asarray(zs, float)
+    out: dict[str, Any] = {
+        "n": int(a.size),
+        "n_point": int(z.size),
+        "mean": float(a.mean()) if a.size else None,
+        "sd": None,
+        "q025": None,
+        "q975": None,
+        "packing_sd": float(z.std(ddof=1)) if z.size >= 2 else None,
+        "model_mean_sd": None,
+        "lab_std_error": se_lab,
+    }
+    if a.size < 2:
+        return out
+    s2 = float(a.var(ddof=1))
+    tau2 = float(z.var(ddof=1)) if z.size >= 2 else 0.0
+    vf = max(0.0, s2 - tau2)
+    v = vf + (se_lab or 0.0) ** 2 + s2 / a.size
+    h = float(stats.t.ppf(0.5 + level / 2.0, a.size - 1)) * math.sqrt(v)
+    out.update(sd=math.sqrt(v), model_mean_sd=math.sqrt(vf), q025=out["mean"] - h)
+    out["q975"] = out["mean"] + h
+    return out
 
 
 def posterior_identifiability(u: np.ndarray, names: list[str]) -> dict[str, Any]:
@@ -327,7 +424,22 @@ def bayes_summary(
         )
     }
     out["predictive"] = {
-        t: {k: row.get(k) for k in ("mean", "q025", "q975", "measured", "n", "rel_error")}
+        t: {
+            k: row.get(k)
+            for k in (
+                "mean",
+                "q025",
+                "q975",
+                "measured",
+                "n",
+                "n_point",
+                "rel_error",
+                "lab_std_error",
+                "packing_sd",
+                "model_mean_sd",
+                "one_bulb",
+            )
+        }
         for t, row in (p.get("tests") or {}).items()
     }
     conf = d.get("confirmation") or {}

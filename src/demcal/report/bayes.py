@@ -135,7 +135,8 @@ def tables(data: Any) -> list[ReportTable]:
         out.append(
             ReportTable(
                 "bayes_predictive",
-                "Posterior predictive of the validation tests (simulations at posterior draws)",
+                "Posterior predictive of the validation tests (simulations at posterior draws): "
+                "95 % interval of the lab's mean, and of one new bulb",
                 pd.DataFrame(
                     [
                         {
@@ -146,6 +147,10 @@ def tables(data: Any) -> list[ReportTable]:
                             "q025": r["q025"],
                             "q975": r["q975"],
                             "draws": r["n"],
+                            "at the point": r.get("n_point"),
+                            "lab se": r.get("lab_std_error"),
+                            "one bulb q025": (r.get("one_bulb") or {}).get("q025"),
+                            "one bulb q975": (r.get("one_bulb") or {}).get("q975"),
                             "measured inside": r["measured_inside"],
                             "in the likelihood": r["fitted"],
                         }
