@@ -36,8 +36,11 @@ drawn from the seed; the same for every method):
   - ``exact``: the posterior with the true model mean f (no surrogate) and the same likelihood
     N(y | f(θ), se²) (MCMC) — the reference for coverage and width; no runs.
   - ``bayesian_discrepancy`` (``--discrepancy η`` > 0): the route with its discrepancy term,
-    half-normal prior scale λ_j = η |y_j| (demcal.doe.bayes.likelihood); a user's judgement
-    about the model class, so a separate row, not the default route.
+    half-normal prior scale λ_j = η |y_j| (demcal.doe.bayes.likelihood; a campaign's
+    ``[[responses]] discrepancy_percent``); a user's judgement about the model class, so a
+    separate row, not the default route. Its reference is the exact posterior with the same
+    term (``exact_posterior.<case>.with_discrepancy``, rows ``exact_discrepancy``): the same
+    likelihood, as for every other row.
 
 * **Scores** per method: ``runs_median`` with a bootstrap 95 % interval (2000 resamples of
   the seeds), ``reached_fraction``; ``coverage_per_factor`` (the fraction of factor × seed
@@ -47,7 +50,8 @@ drawn from the seed; the same for every method):
   ``width_ratio_median`` (mean 95 % interval width in the unit cube over the exact posterior's);
   ``named_undetermined`` on non-identifiable problems (the fraction of seeds whose free
   directions — eigen-directions of the posterior covariance with sd > 0.8 × what the box
-  allows along them, demcal.doe.bayes.sampler.identifiability, for every method with samples;
+  allows along them, at most r of them pinned (r responses: the Jacobian's rank),
+  demcal.doe.bayes.sampler.identifiability, for every method with samples;
   the chain's own Jacobian directions — have the dimension of the problem's undetermined
   subspace at θ* and lie within 30° of it, largest principal angle); ``heldout_coverage`` on the
   discrepancy problem (the held-out lab means inside the 95 % predictive interval of the mean of
@@ -163,6 +167,8 @@ def method_bayesian(
     stop_ratio: float = 0.25,
     discrepancy: float = 0.0,
     stop_at: str = "posterior",
+    restarts: int = 0,
+    trend: str = "none",
 ) -> dict[str, Any]:
     """The route; ``discrepancy`` > 0 turns on its discrepancy term with the half-normal prior
     scale λ_j = discrepancy × |y_j| (demcal.doe.bayes.likelihood)."""
@@ -179,7 +185,8 @@ def method_bayesian(
         confirm_replicates=h.n_confirm,
         stop_ratio=stop_ratio,
         stop_at=stop_at,
-        n_restarts=0,
+        n_restarts=restarts,
+        trend=trend,
         steering=MCMCSettings(n_walkers=32, n_steps=100, burn=40, thin=2, ensembles=1),
         mcmc=MCMCSettings(n_walkers=64, n_steps=400, burn=150, thin=2),
     )
@@ -206,6 +213,8 @@ def method_bayesian(
     info = res.posterior.info
     return {
         "samples": res.posterior.unit,
+        # the route's own naming (its identifiability: at most r directions pinned)
+        "free": np.asarray(res.identifiability["free_directions"], float).reshape(k, -1),
         "rhat_max": info.get("rhat_max"),
         "ess": info.get("effective_samples"),
         "reason": res.reason,
@@ -469,12 +478,20 @@ class InlineExecutor:
 
 
 # ---------------------------------------------------------------------- exact posterior
-def exact_posterior(inst: Instance, seed: int) -> np.ndarray:
+def exact_posterior(inst: Instance, seed: int, discrepancy: float = 0.0) -> np.ndarray:
+    """Posterior samples with the true model mean f (no surrogate) and the route's likelihood:
+    with ``discrepancy`` > 0 the same discrepancy term as the route's (scale η |y_j|), the
+    reference of ``bayesian_discrepancy`` (the same likelihood, issue 27)."""
     p = inst.problem
     r = p.r
     space = Space([Parameter(f"u{i + 1}", 0.0, 1.0) for i in range(p.k)])
     obs = [
-        Observation(f"y{j + 1}", float(inst.measured[j]), float(inst.std_error[j]))
+        Observation(
+            f"y{j + 1}",
+            float(inst.measured[j]),
+            float(inst.std_error[j]),
+            discrepancy * abs(float(inst.measured[j])),
+        )
         for j in range(r)
     ]
 
@@ -545,8 +562,12 @@ def score(
         row["covered_joint"] = bool(d_t <= np.quantile(d_s, 0.95))
         row["width"] = float(np.mean(hi - lo))
         row["width_ratio"] = row["width"] / exact_w if exact_w > 0 else None
-        free = np.array(identifiability(S, [f"u{i}" for i in range(p.k)])["free_directions"])
-        free = free.reshape(p.k, -1)
+        if out.get("free") is not None:  # the method names its free directions itself
+            free = np.asarray(out["free"], float).reshape(p.k, -1)
+        else:
+            names = [f"u{i}" for i in range(p.k)]
+            free = np.array(identifiability(S, names, max_pinned=p.r)["free_directions"])
+            free = free.reshape(p.k, -1)
         row["named_undetermined"] = named(free, inst)
         row["free"] = free.tolist()
         row["matches_exact_free"] = same_subspace(free, exact_free)
@@ -696,6 +717,12 @@ def main(argv: list[str] | None = None) -> int:
         help="the route's stop_at: rho from the posterior mean of the surrogate variance, or "
         "at the point a confirmation would run",
     )
+    ap.add_argument(
+        "--trend",
+        default="none",
+        choices=("none", "linear"),
+        help="the route's GP mean trend (demcal.doe.bayes.surrogate)",
+    )
     a = ap.parse_args(argv)
     if not (np.isfinite(a.discrepancy) and a.discrepancy >= 0.0):
         ap.error(f"--discrepancy: {a.discrepancy} is not a fraction >= 0 of the measured value")
@@ -731,6 +758,29 @@ def main(argv: list[str] | None = None) -> int:
             ex_rows.append(row)
         if a.exact_cache:
             Path(a.exact_cache).write_text(json.dumps(cache, default=_jsonable))
+        # the reference of the route with its discrepancy term: the exact posterior with the
+        # same term (the same likelihood), its widths and free directions
+        ex_rows_d, widths_d, frees_d = [], dict(widths), dict(frees)
+        if a.discrepancy > 0 and "bayesian" in a.methods:
+            for s in seeds:
+                inst = Instance(p, s)
+                key = f"{name}:{s}:discrepancy{a.discrepancy:g}"
+                if key not in cache:
+                    S = exact_posterior(inst, seed=s, discrepancy=a.discrepancy)
+                    w = float(
+                        np.mean(np.quantile(S, 0.975, axis=0) - np.quantile(S, 0.025, axis=0))
+                    )
+                    cache[key] = {
+                        "seed": s,
+                        "width_exact": w,
+                        **score(inst, {"samples": S}, None, w),
+                    }
+                row = cache[key]
+                widths_d[s] = row["width_exact"]
+                frees_d[s] = np.array(row["free"], float).reshape(p.k, -1)
+                ex_rows_d.append(row)
+            if a.exact_cache:
+                Path(a.exact_cache).write_text(json.dumps(cache, default=_jsonable))
         ex = aggregate(ex_rows, p, with_runs=False)
         exact_out[name] = {
             "coverage_per_factor": ex["coverage_per_factor"],
@@ -741,8 +791,12 @@ def main(argv: list[str] | None = None) -> int:
             **({"named_undetermined": ex["named_undetermined"]} if not p.identifiable else {}),
             **({"heldout_coverage": ex["heldout_coverage"]} if p.h else {}),
         }
+        if ex_rows_d:
+            exact_out[name]["with_discrepancy"] = exact_entry(ex_rows_d, p)
         methods: dict[str, Any] = {}
         rows_p: dict[str, list] = {"exact": ex_rows}
+        if ex_rows_d:
+            rows_p["exact_discrepancy"] = ex_rows_d
         for m in a.methods:
             rows = []
             tm = time.perf_counter()
@@ -757,6 +811,7 @@ def main(argv: list[str] | None = None) -> int:
                         stop_ratio=a.stop_ratio,
                         discrepancy=a.discrepancy,
                         stop_at=a.stop_at,
+                        trend=a.trend,
                     )
                 elif m == "chain":
                     out = method_chain(h, work)
@@ -764,7 +819,10 @@ def main(argv: list[str] | None = None) -> int:
                     out = method_least_squares(h, seed=s)
                 else:
                     out = method_sobol_best(h, seed=s)
-                rows.append({"seed": s, **score(inst, out, h, widths[s], frees[s])})
+                if m == "bayesian" and a.discrepancy > 0:  # against the same likelihood
+                    rows.append({"seed": s, **score(inst, out, h, widths_d[s], frees_d[s])})
+                else:
+                    rows.append({"seed": s, **score(inst, out, h, widths[s], frees[s])})
             if m == "bayesian" and a.discrepancy > 0:
                 m = "bayesian_discrepancy"
             methods[m] = aggregate(rows, p, with_runs=True)
@@ -810,6 +868,7 @@ def main(argv: list[str] | None = None) -> int:
             "bayes_stop_ratio": a.stop_ratio,
             "bayes_stop_at": a.stop_at,
             "bayes_discrepancy": a.discrepancy,
+            "bayes_trend": a.trend,
             "bootstrap_resamples": 2000,
             "packing_correlation": 0.6,
         },
@@ -880,7 +939,9 @@ def merge(files: list[str], as_json: bool) -> int:
         for m, rows in by_m.items():
             rs = [rows[s] for s in sorted(rows)]
             if m == "exact":
-                exact[name] = exact_entry(rs, p)
+                exact.setdefault(name, {}).update(exact_entry(rs, p))
+            elif m == "exact_discrepancy":
+                exact.setdefault(name, {})["with_discrepancy"] = exact_entry(rs, p)
             else:
                 entry["methods"][m] = {"seeds": len(rs), **aggregate(rs, p, with_runs=True)}
         cases.append(entry)

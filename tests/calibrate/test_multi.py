@@ -454,3 +454,22 @@ def test_single_response_campaign_gets_the_reach_check_too(tmp_path):
     assert w["reach_high"] == pytest.approx(high) and high < 1000.0
     assert sf["reach"]["inside"] is False
     assert any("lies outside the reach over the factor box" in m for m in log.lines)
+
+
+def test_discrepancy_percent_reaches_the_likelihood_and_is_refused_for_the_chain():
+    from demcal.calibrate.bayes_route import responses
+
+    cfg = multi_config()
+    cfg["responses"][1]["discrepancy_percent"] = 5.0
+    with pytest.raises(ParameterError) as e:
+        campaign_config_from_dict(cfg, HERE)  # the chain has no discrepancy term
+    assert e.value.field == "responses[1].discrepancy_percent"
+    cfg["strategy"] = {"method": "bayesian"}
+    r = responses(campaign_config_from_dict(cfg, HERE))
+    # the half-normal prior scale in the value's unit: 5 % of the measured mean
+    assert r[0]["discrepancy_scale"] == 0.0
+    assert r[1]["discrepancy_scale"] == pytest.approx(0.05 * MEASURED[1], rel=1e-12)
+    cfg["responses"][1]["discrepancy_percent"] = -1.0
+    with pytest.raises(ParameterError) as e:
+        campaign_config_from_dict(cfg, HERE)
+    assert e.value.field.startswith("responses")

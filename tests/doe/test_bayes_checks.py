@@ -267,3 +267,52 @@ def test_discrepancy_widens_the_linear_gaussian_posterior_by_its_prior():
     assert wide.unit.mean() == pytest.approx(0.5, abs=0.01)
     with pytest.raises(ParameterError, match="y.discrepancy_scale"):
         Observation("y", 5.0, 0.1, -1.0)
+
+
+def test_r_responses_pin_at_most_r_directions():
+    """Gaussian samples with sds 0.02, 0.06, 0.25 along the axes (unit cube, centred): by the
+    0.8 × box rule two directions are pinned (0.06 < 0.8 × 0.29); one response can pin only
+    one (the Jacobian of one response has rank 1), the narrowest: e1."""
+    rng = np.random.default_rng(3)
+    u = 0.5 + rng.standard_normal((20000, 3)) * np.array([0.02, 0.06, 0.25]) @ np.eye(3)
+    u = np.clip(u, 0.0, 1.0)
+    names = ["a", "b", "c"]
+    assert identifiability(u, names)["n_free"] == 1
+    one = identifiability(u, names, max_pinned=1)
+    assert one["n_free"] == 2
+    free = np.asarray(one["free_directions"])
+    # the free plane is the (e2, e3) plane: e1 is orthogonal to it to 1e-2
+    assert np.linalg.norm(free.T @ np.array([1.0, 0.0, 0.0])) < 1e-2
+    assert one["factors"]["a"]["status"] == "determined"
+    assert one["factors"]["b"]["status"] == "undetermined"
+
+
+def test_a_surrogate_that_learns_nothing_is_not_confirmed():
+    """Responses that do not depend on the factors (pure scatter, τ = 1 on a lab se of 0.2),
+    and a stop ratio so large that the surrogate-variance test always passes: without issue
+    27's guard the loop would confirm after its initial design — a "calibration" of factors
+    nothing determines. With it the posterior (the prior: no direction narrower than half the
+    box) keeps the loop running to its budget, each batch saying why."""
+    rng = np.random.default_rng(11)
+    space = Space([Parameter("a", 0.0, 1.0), Parameter("b", 0.0, 1.0)])
+    obs = [Observation("y", 10.0, 0.2)]
+    st = BayesSettings(
+        seed=2,
+        batch=2,
+        max_runs=24,
+        confirm_replicates=3,
+        stop_ratio=1e9,
+        steering=MCMCSettings(n_walkers=32, n_steps=120, burn=40, thin=2, ensembles=1),
+        mcmc=MCMCSettings(n_walkers=32, n_steps=200, burn=60, thin=2),
+    )
+    cal = BayesianCalibration(space, obs, st)
+    while True:
+        req = cal.ask()
+        if req.kind == "done":
+            break
+        cal.tell(req, 10.0 + rng.standard_normal((len(req), 1)))
+    res = cal.result()
+    assert res.reason == "budget"
+    assert not any(h["kind"] == "confirm" for h in res.history)
+    assert any("pins no direction" in h.get("next", "") for h in res.history)
+    assert res.identifiability["n_free"] == 2

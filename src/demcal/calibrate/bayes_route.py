@@ -86,6 +86,7 @@ def responses(cfg: CampaignConfig) -> list[dict[str, Any]]:
                 "index": r.index,
                 "measured": float(r.measured),
                 "std_error": r.standard_error,
+                "discrepancy_scale": abs(float(r.measured)) * r.discrepancy_percent / 100.0,
             }
             for r in cfg.responses
         ]
@@ -157,7 +158,15 @@ def run_bayesian(camp: Campaign) -> dict[str, Any]:
     resp = responses(cfg)
     tests = list(dict.fromkeys(r["test"] for r in resp))
     space = space_of(cfg)
-    obs = [Observation(f"{r['test']}.{r['index']}", r["measured"], r["std_error"]) for r in resp]
+    obs = [
+        Observation(
+            f"{r['test']}.{r['index']}",
+            r["measured"],
+            r["std_error"],
+            float(r.get("discrepancy_scale") or 0.0),
+        )
+        for r in resp
+    ]
     cal = BayesianCalibration(space, obs, settings_of(cfg, camp.executor.workers))
     seed0 = cfg.campaign.seed
     n = 0
@@ -226,7 +235,7 @@ def run_bayesian(camp: Campaign) -> dict[str, Any]:
             if len(tests) > 1
             else "one test per point"
         ),
-        "identifiability": posterior_identifiability(np.asarray(keep, float), space.names),
+        "identifiability": result.identifiability,
     }
     camp._decide(STAGE, "done", d)
     if cfg.stages.validation.enabled:
@@ -359,17 +368,6 @@ def lab_mean_interval(
     out.update(sd=math.sqrt(v), model_mean_sd=math.sqrt(vf), q025=out["mean"] - h)
     out["q975"] = out["mean"] + h
     return out
-
-
-def posterior_identifiability(u: np.ndarray, names: list[str]) -> dict[str, Any]:
-    """What the measured responses pin down, from posterior samples ``u`` (n, k) in the unit
-    cube: :func:`demcal.doe.bayes.sampler.identifiability` (eigen-directions of the samples'
-    covariance, pinned for sd <= 0.8 × what the box allows along them, else free; factor
-    statuses from the free shares with the thresholds of
-    :func:`demcal.calibrate.multi.identifiability`)."""
-    from demcal.doe.bayes.sampler import identifiability
-
-    return identifiability(u, names)
 
 
 def _cv(ys: list[Any]) -> float | None:

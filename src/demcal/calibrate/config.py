@@ -339,6 +339,11 @@ class Response(_Strict):
     std_error: float | None = None
     #: the narrowest band, % of the measured value, within which the response counts as met
     tolerance_percent: float = 5.0
+    #: Bayesian route only: the scale of a systematic model error on this response, % of the
+    #: measured value (the half-normal prior of demcal.doe.bayes.likelihood's discrepancy term,
+    #: integrated out; 0: none). A judgement of the model class, fixed before running: it
+    #: widens the posterior by what it states (docs/bayes.md, section 4)
+    discrepancy_percent: float = Field(0.0, ge=0.0, le=100.0)
     #: compression only: experiment TOML and preset of the test (default:
     #: validation.compression_config / compression_preset)
     config: str | None = None
@@ -852,6 +857,14 @@ def _check_strategy(cfg: CampaignConfig) -> None:
                 "factors of this campaign: " + ", ".join(cfg.factor_names),
             )
     if st.method == "chain":
+        for i, r in enumerate(cfg.responses):
+            if r.discrepancy_percent > 0.0:
+                raise ParameterError(
+                    f"responses[{i}].discrepancy_percent",
+                    r.discrepancy_percent,
+                    '0 with strategy.method = "chain" (the discrepancy term is the Bayesian '
+                    'route\'s: method = "bayesian" or "both")',
+                )
         return
     if not st.responses:
         se = cfg.test.target_std_error_N

@@ -19,7 +19,9 @@ Order of work::
               surrogate as sure as the lab, which takes of the order of (τ/se)² runs near the
               posterior when the run scatter τ dwarfs the lab's standard error)
     ask()  -> if the budget is spent:        "done" (reason "budget")
-              if max_j ρ_j <= stop_ratio:     "confirm": runs at the posterior's highest-density
+              if max_j ρ_j <= stop_ratio and the posterior pins at least one direction
+              (sampler.identifiability; a surrogate that found no dependence is a constant):
+                                              "confirm": runs at the posterior's highest-density
                                               sample (confirm_replicates of them)
               else:                           "batch": `batch` points of largest Var L
                                               (acquisition.py), one per worker
@@ -54,10 +56,24 @@ from threadpoolctl import threadpool_limits
 
 from demcal.doe.bayes.acquisition import acquire_batch
 from demcal.doe.bayes.likelihood import Observation, observation_arrays
-from demcal.doe.bayes.sampler import MCMCSettings, Posterior, sample_posterior
+from demcal.doe.bayes.sampler import (
+    MCMCSettings,
+    Posterior,
+    identifiability,
+    sample_posterior,
+    summarize,
+)
 from demcal.doe.bayes.space import DESIGNS, Space, space_filling
 from demcal.doe.bayes.surrogate import GPSurrogate, pure_error
 from demcal.errors import ParameterError
+
+#: the largest turn (degrees, largest principal angle) of the pinned directions between two
+#: successive posteriors for them to count as stable (a confirmation waits for it)
+STABLE_ANGLE_DEG = 15.0
+
+#: a confirmation also waits until some direction's posterior sd is at most this fraction of
+#: what the box allows along it
+WELL_PINNED = 0.5
 
 #: cheaper MCMC for the intermediate posteriors that steer the acquisition (one ensemble:
 #: R̂ is checked on the final posterior)
@@ -83,6 +99,7 @@ class BayesSettings:
     steering: MCMCSettings = STEERING_MCMC
     stop_reference: str = "confirmation"
     stop_at: str = "posterior"
+    trend: str = "none"
 
     def __post_init__(self) -> None:
         if self.design not in DESIGNS:
@@ -173,6 +190,7 @@ class BayesianCalibration:
         self._done: tuple[str, str] | None = None
         self._batches_since_confirm = 0
         self._confirmation: dict[str, Any] | None = None
+        self._pinned_basis: np.ndarray | None = None
 
     # ------------------------------------------------------------------ ask / tell
     @property
@@ -227,6 +245,7 @@ class BayesianCalibration:
             seed=s.seed + 1000 * self.iteration,
             nu=s.nu,
             max_length_scale=s.max_length_scale,
+            trend=s.trend,
         ).fit(self.U[ok], self.Y[ok])
 
     def _update(self, request: Request, Y: np.ndarray) -> None:
@@ -300,7 +319,27 @@ class BayesianCalibration:
         if left <= 0:
             self._finish("budget", f"the run budget ({s.max_runs}) is spent")
             return
-        converged = max(ratio) <= s.stop_ratio
+        # a surrogate that has found no dependence on any factor (its posterior pins no
+        # direction: the prior) has a small variance only because it is a constant; its
+        # confirmation would test a guess, so the loop runs on (docs/bayes.md, section 2)
+        # and, with fewer responses than factors, one whose pinned directions still turn from
+        # one batch to the next is still learning what the responses determine: confirm only
+        # once they are stable (the same number, within STABLE_ANGLE_DEG of the last ones)
+        idn = identifiability(self.posterior.unit, self.space.names, len(self.observations))
+        free = np.asarray(idn["free_directions"], float).reshape(self.space.dim, -1)
+        basis = _complement(free)
+        pinned = basis.shape[1]
+        turn = _subspace_angle(basis, self._pinned_basis)
+        self._pinned_basis = basis
+        stable = pinned == self.space.dim or (turn is not None and turn <= STABLE_ANGLE_DEG)
+        # "pins": at least one direction whose sd the data have brought to half what the box
+        # allows (a direction just under the 0.8 line can be the surrogate's noise)
+        narrowest = min(d["sd_over_box_sd"] for d in idn["directions"])
+        entry["pinned_directions"] = pinned
+        entry["pinned_turn_deg"] = turn
+        entry["narrowest_sd_over_box_sd"] = narrowest
+        pinned = pinned if narrowest <= WELL_PINNED else 0
+        converged = max(ratio) <= s.stop_ratio and pinned > 0 and stable
         if converged and (self._confirmation is None or self._batches_since_confirm > 0):
             if left < s.confirm_replicates:
                 self._finish("budget", f"no budget left for a confirmation ({s.max_runs} runs)")
@@ -324,7 +363,15 @@ class BayesianCalibration:
             seed=s.seed + 31 * (self.iteration + 1),
             posterior_unit=self.posterior.unit,
         )
-        entry["next"] = f"max ρ = {max(ratio):.3g} > {s.stop_ratio:g}: a batch of {n}"
+        entry["next"] = (
+            f"max ρ = {max(ratio):.3g} > {s.stop_ratio:g}: a batch of {n}"
+            if max(ratio) > s.stop_ratio
+            else f"the posterior pins no direction to half the box yet (max ρ = {max(ratio):.3g}): "
+            f"a batch of {n}"
+            if pinned == 0
+            else f"the pinned directions still turn ({_fmt_deg(turn)} since the last batch, "
+            f"> {STABLE_ANGLE_DEG:g}°; max ρ = {max(ratio):.3g}): a batch of {n}"
+        )
         entry["acquisition"] = scores.tolist()
         labels = [f"b{self.iteration + 1}.{i + 1}" for i in range(n)]
         self._next = self._request("batch", U, labels)
@@ -413,11 +460,13 @@ class BayesianCalibration:
                 "measured": o.value,
                 "std_error": o.std_error,
             }
+            # what the responses determine: the posterior's directions, at most r pinned
+            ident = post.identifiability(max_pinned=len(self.observations))
         reason, why = self._done or ("running", "the loop has not stopped")
         best = post.best()
         return CalibrationResult(
             posterior=post,
-            summary=post.summary(),
+            summary=summarize(self.space, post.unit, ident["factors"]),
             point_estimate=self.space.as_dicts(self.space.from_unit(best))[0],
             predictive=predictive,
             runs=self.n_runs,
@@ -426,8 +475,32 @@ class BayesianCalibration:
             history=self.history,
             hyperparameters=self.surrogate.hyperparameters(),
             confirmation=self._confirmation,
-            identifiability=post.identifiability(),
+            identifiability=ident,
         )
+
+
+def _complement(free: np.ndarray) -> np.ndarray:
+    """Orthonormal basis (k, k − d) of the complement of the free directions (k, d)."""
+    k = free.shape[0]
+    if free.shape[1] == 0:
+        return np.eye(k)
+    q, _ = np.linalg.qr(np.hstack([free, np.eye(k)]))
+    return q[:, free.shape[1] : k]
+
+
+def _subspace_angle(a: np.ndarray, b: np.ndarray | None) -> float | None:
+    """Largest principal angle (degrees) between the column spaces of a and b; None when b is
+    missing or the dimensions differ (not comparable: not stable)."""
+    if b is None or a.shape[1] != b.shape[1]:
+        return None
+    if a.shape[1] == 0:
+        return 0.0
+    s = np.linalg.svd(np.linalg.qr(a)[0].T @ np.linalg.qr(b)[0], compute_uv=False)
+    return float(np.degrees(np.arccos(np.clip(np.min(s), -1.0, 1.0))))
+
+
+def _fmt_deg(x: float | None) -> str:
+    return "a change of dimension" if x is None else f"{x:.0f}°"
 
 
 def _num(v: Any) -> float | None:

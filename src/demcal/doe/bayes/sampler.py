@@ -106,8 +106,8 @@ class Posterior:
     def summary(self) -> dict[str, dict[str, Any]]:
         return summarize(self.space, self.unit)
 
-    def identifiability(self) -> dict[str, Any]:
-        return identifiability(self.unit, self.space.names)
+    def identifiability(self, max_pinned: int | None = None) -> dict[str, Any]:
+        return identifiability(self.unit, self.space.names, max_pinned)
 
     def best(self) -> np.ndarray:
         """The sample of highest posterior density (unit cube): the point estimate."""
@@ -219,12 +219,21 @@ def split_rhat(chains: Sequence[np.ndarray]) -> np.ndarray:
     return np.sqrt(V / np.maximum(W, 1e-300))
 
 
-def summarize(space: Space, unit: np.ndarray) -> dict[str, dict[str, Any]]:
+def summarize(
+    space: Space, unit: np.ndarray, factors: dict[str, dict[str, Any]] | None = None
+) -> dict[str, dict[str, Any]]:
     """Per factor (actual units): ``mean, sd, median, q025, q975`` of the samples, the ratio
-    of the marginal's sd to the prior's (unit cube) and ``constrained`` (ratio < 0.8)."""
+    of the marginal's sd to the prior's (unit cube) and ``constrained`` (ratio < 0.8 and
+    determined); the statuses from ``factors`` (an identifiability's ``factors``; default
+    :func:`identifiability` of the samples)."""
     unit = np.atleast_2d(unit)
     act = space.from_unit(unit)
-    ident = identifiability(unit, space.names)["factors"] if unit.shape[0] > unit.shape[1] else {}
+    if factors is not None:
+        ident = factors
+    else:
+        ident = (
+            identifiability(unit, space.names)["factors"] if unit.shape[0] > unit.shape[1] else {}
+        )
     out: dict[str, dict[str, Any]] = {}
     for i, name in enumerate(space.names):
         a = act[:, i]
@@ -246,13 +255,22 @@ def summarize(space: Space, unit: np.ndarray) -> dict[str, dict[str, Any]]:
     return out
 
 
-def identifiability(u: np.ndarray, names: Sequence[str]) -> dict[str, Any]:
+def identifiability(
+    u: np.ndarray, names: Sequence[str], max_pinned: int | None = None
+) -> dict[str, Any]:
     """What the data pin down, from posterior samples ``u`` (n, k) in the unit cube (module
     doc): the eigen-directions of their covariance, *pinned* or *free* (sd > 0.8 × the box's
     reference sd, :func:`box_reference_sd`); factor i's free share φ_i = Σ_{free} v_ik² and its
     status (undetermined for φ_i >= 0.9, determined for φ_i <= 0.1, else determined only in
     combination, with the factors it trades off with); ``free_directions``: the free
-    eigenvectors, (k, d) as lists."""
+    eigenvectors, (k, d) as lists.
+
+    ``max_pinned`` = r, the number of measured responses: r responses pin at most r
+    directions (at any point the Jacobian of r responses has rank <= r), so only the r
+    narrowest directions can be pinned, however narrow a further one looks. With a surrogate
+    learnt from noisy runs a free direction of the posterior can come out narrower than the
+    box allows (the surrogate's uncertainty is uneven over the free plane); the bound keeps it
+    free (bench/calibration.py, one_of6: 0.42 → see docs/bayes.md section 4)."""
     u = np.atleast_2d(np.asarray(u, float))
     k = u.shape[1]
     cov = np.atleast_2d(np.cov(u, rowvar=False))
@@ -260,6 +278,10 @@ def identifiability(u: np.ndarray, names: Sequence[str]) -> dict[str, Any]:
     sd = np.sqrt(np.maximum(w, 0.0))
     ref = box_reference_sd(u.mean(axis=0), v, sd)
     free = [j for j in range(k) if sd[j] > UNCONSTRAINED_RATIO * ref[j]]
+    if max_pinned is not None and k - len(free) > max_pinned:
+        # eigh's order is ascending sd: keep the max_pinned narrowest pinned, free the rest
+        pinned = [j for j in range(k) if j not in free][: max(0, int(max_pinned))]
+        free = [j for j in range(k) if j not in pinned]
     corr = np.corrcoef(u, rowvar=False) if k > 1 else np.ones((1, 1))
     factors = {}
     for i, f in enumerate(names):
@@ -299,8 +321,9 @@ def identifiability(u: np.ndarray, names: Sequence[str]) -> dict[str, Any]:
         "correlation": np.asarray(corr).tolist(),
         "why": (
             f"{k - len(free)} of {k} posterior directions pinned (sd <= "
-            f"{UNCONSTRAINED_RATIO:g} × what the box allows along it, unit cube), "
-            f"{len(free)} free"
+            f"{UNCONSTRAINED_RATIO:g} × what the box allows along it, unit cube"
+            + (f"; at most {max_pinned}, the number of measured responses" if max_pinned else "")
+            + f"), {len(free)} free"
         ),
     }
 

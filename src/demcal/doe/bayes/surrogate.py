@@ -63,6 +63,43 @@ def matern(
     return signal_var * (1.0 + r5 + r5 * r5 / 3.0) * np.exp(-r5)
 
 
+def kernel_parts(kernel: Any) -> tuple[float, np.ndarray, float, float]:
+    """(σ_f², ℓ, c_lin, σ_0²) of a fitted latent kernel: ``C·Matérn`` or
+    ``C·Matérn + C_lin·DotProduct(σ_0)`` (c_lin = 0 without the linear trend)."""
+    if hasattr(kernel.k1, "k1") and hasattr(kernel.k2, "k2") and hasattr(kernel.k2.k2, "sigma_0"):
+        mat, lin = kernel.k1, kernel.k2
+        return (
+            float(mat.k1.constant_value),
+            np.atleast_1d(np.asarray(mat.k2.length_scale, float)),
+            float(lin.k1.constant_value),
+            float(lin.k2.sigma_0) ** 2,
+        )
+    return (
+        float(kernel.k1.constant_value),
+        np.atleast_1d(np.asarray(kernel.k2.length_scale, float)),
+        0.0,
+        0.0,
+    )
+
+
+def latent_kernel(kernel: Any, A: np.ndarray, B: np.ndarray, nu: float) -> np.ndarray:
+    """k(A, B) of the latent mean (no white noise): σ_f² Matérn_ν + c_lin (σ_0² + a·b)."""
+    sf2, ell, c, s0 = kernel_parts(kernel)
+    K = matern(A, B, sf2, ell, nu)
+    if c > 0.0:
+        K = K + c * (s0 + A @ B.T)
+    return K
+
+
+def latent_diag(kernel: Any, A: np.ndarray) -> np.ndarray:
+    """k(a, a) of the latent mean at the rows of A."""
+    sf2, _, c, s0 = kernel_parts(kernel)
+    d = np.full(A.shape[0], sf2)
+    if c > 0.0:
+        d = d + c * (s0 + np.einsum("ij,ij->i", A, A))
+    return d
+
+
 @dataclass
 class _OneGP:
     kernel: Any  # the fitted kernel without the white-noise term (sklearn kernel object)
@@ -113,6 +150,11 @@ def pure_error(U: np.ndarray, y: np.ndarray, decimals: int = 12) -> tuple[float,
     return (ss / df if df else float("nan")), df
 
 
+#: the GP's mean trend: none (zero mean, the Matérn term alone) or a linear trend with a
+#: Gaussian prior on its coefficients (a DotProduct kernel term, integrated out)
+TRENDS = ("none", "linear")
+
+
 class GPSurrogate:
     """Independent Gaussian processes for the columns of ``Y`` (scikit-learn style: the
     parameters are set once, :meth:`fit` learns, :meth:`predict` answers).
@@ -139,7 +181,11 @@ class GPSurrogate:
         loo_calibration: bool = True,
         nu: float = 1.5,
         max_length_scale: float = 100.0,
+        trend: str = "none",
     ):
+        if trend not in TRENDS:
+            raise ParameterError("trend", trend, "one of " + ", ".join(TRENDS))
+        self.trend = trend
         if nu not in (1.5, 2.5):
             raise ParameterError("nu", nu, "1.5 or 2.5 (Matérn smoothness)")
         if not max_length_scale > 0.01:
@@ -159,7 +205,12 @@ class GPSurrogate:
         """Fit to inputs ``U`` (n, k) in the unit cube and responses ``Y`` (n, r) or (n,).
         Rows with a non-finite response are left out of that response's GP."""
         from sklearn.gaussian_process import GaussianProcessRegressor
-        from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+        from sklearn.gaussian_process.kernels import (
+            ConstantKernel,
+            DotProduct,
+            Matern,
+            WhiteKernel,
+        )
 
         U = np.atleast_2d(np.asarray(U, float))
         Y = np.asarray(Y, float)
@@ -188,11 +239,16 @@ class GPSurrogate:
                 init = min(max(pe / s**2, lo), hi)
             else:
                 lo, hi, init = 1e-8, 1.0, 1e-2
-            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(
+            latent = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(
                 length_scale=np.full(k, 0.5),
                 length_scale_bounds=(1e-2, self.max_length_scale),
                 nu=self.nu,
-            ) + WhiteKernel(init, (lo, hi))
+            )
+            if self.trend == "linear":
+                latent = latent + ConstantKernel(1.0, (1e-4, 1e3)) * DotProduct(
+                    1.0, sigma_0_bounds=(1e-2, 1e2)
+                )
+            kernel = latent + WhiteKernel(init, (lo, hi))
             gpr = GaussianProcessRegressor(
                 kernel=kernel,
                 alpha=1e-10,
@@ -233,12 +289,10 @@ class GPSurrogate:
         mu = np.empty((U.shape[0], len(self._gps)))
         var = np.empty_like(mu)
         for j, g in enumerate(self._gps):
-            sf2 = float(g.kernel.k1.constant_value)
-            ell = np.atleast_1d(np.asarray(g.kernel.k2.length_scale, float))
-            Ks = matern(U, g.X, sf2, ell, self.nu)  # (m, n), = g.kernel(U, g.X)
+            Ks = latent_kernel(g.kernel, U, g.X, self.nu)  # (m, n), = g.kernel(U, g.X)
             mu[:, j] = g.y_mean + g.y_std * (Ks @ g.alpha)
             v = linalg.solve_triangular(g.L, Ks.T, lower=True, check_finite=False)
-            var_z = sf2 - np.einsum("ij,ij->j", v, v)
+            var_z = latent_diag(g.kernel, U) - np.einsum("ij,ij->j", v, v)
             var_z = np.maximum(var_z, 1e-12)
             if noisy:
                 var_z = var_z + g.noise
@@ -253,11 +307,10 @@ class GPSurrogate:
         B = np.atleast_2d(np.asarray(B, float))
         out = np.empty((len(self._gps), A.shape[0], B.shape[0]))
         for j, g in enumerate(self._gps):
-            sf2 = float(g.kernel.k1.constant_value)
-            ell = np.atleast_1d(np.asarray(g.kernel.k2.length_scale, float))
-            va = linalg.solve_triangular(g.L, matern(g.X, A, sf2, ell, self.nu), lower=True)
-            vb = linalg.solve_triangular(g.L, matern(g.X, B, sf2, ell, self.nu), lower=True)
-            out[j] = g.scale * g.y_std**2 * (matern(A, B, sf2, ell, self.nu) - va.T @ vb)
+            kx = g.kernel
+            va = linalg.solve_triangular(g.L, latent_kernel(kx, g.X, A, self.nu), lower=True)
+            vb = linalg.solve_triangular(g.L, latent_kernel(kx, g.X, B, self.nu), lower=True)
+            out[j] = g.scale * g.y_std**2 * (latent_kernel(kx, A, B, self.nu) - va.T @ vb)
         return out
 
     def condition(self, U_new: np.ndarray, Y_new: np.ndarray) -> GPSurrogate:
@@ -272,6 +325,7 @@ class GPSurrogate:
             loo_calibration=self.loo_calibration,
             nu=self.nu,
             max_length_scale=self.max_length_scale,
+            trend=self.trend,
         )
         out._gps = []
         for j, g in enumerate(self._gps):
@@ -310,10 +364,13 @@ class GPSurrogate:
         out = []
         for j, g in enumerate(self._gps):
             pe = self.replicate_variance_[j] if j < len(self.replicate_variance_) else np.nan
+            sf2, ell, c_lin, s0 = kernel_parts(g.kernel)
             out.append(
                 {
-                    "signal_sd": float(np.sqrt(g.kernel.k1.constant_value) * g.y_std),
-                    "length_scales": [float(v) for v in np.atleast_1d(g.kernel.k2.length_scale)],
+                    "signal_sd": float(np.sqrt(sf2) * g.y_std),
+                    "length_scales": [float(v) for v in ell],
+                    # the linear trend's prior sd per unit-cube slope (0: no trend)
+                    "trend_slope_sd": float(np.sqrt(c_lin) * g.y_std),
                     "noise_sd": float(np.sqrt(g.scale * g.noise) * g.y_std),
                     "variance_scale": float(g.scale),
                     "replicate_sd": float(np.sqrt(pe)) if np.isfinite(pe) else None,
