@@ -37,12 +37,15 @@ def _data(n=25, k=2, noise=0.05, seed=0):
 
 
 # ---------------------------------------------------------------------------- surrogate
-@pytest.mark.parametrize("nu", [1.5, 2.5])
-def test_gp_prediction_is_the_textbook_posterior(nu):
+@pytest.mark.parametrize(("nu", "trend"), [(1.5, "none"), (2.5, "none"), (1.5, "linear")])
+def test_gp_prediction_is_the_textbook_posterior(nu, trend):
     """μ = ȳ + s k*ᵀ(K + σ_n²I)⁻¹z and σ² = s²(k** − k*ᵀ(K + σ_n²I)⁻¹k*) with the fitted
-    hyperparameters, computed here from scikit-learn's kernel object: agree to 1e-9."""
+    hyperparameters, computed here from scikit-learn's kernel object (with the linear trend:
+    C·Matérn + C_lin·DotProduct): agree to 1e-9."""
     U, y = _data()
-    g = GPSurrogate(seed=3, nu=nu, loo_calibration=False).fit(U, y)
+    g = GPSurrogate(seed=3, nu=nu, loo_calibration=False, trend=trend).fit(U, y)
+    if trend == "linear":
+        assert g.hyperparameters()[0]["trend_slope_sd"] > 0.0
     one = g._gps[0]
     K = one.kernel(U) + (one.noise + 1e-10) * np.eye(len(y))
     z = (y - y.mean()) / y.std()
