@@ -46,13 +46,17 @@ def test_gp_prediction_is_the_textbook_posterior(nu, trend):
     g = GPSurrogate(seed=3, nu=nu, loo_calibration=False, trend=trend).fit(U, y)
     if trend == "linear":
         assert g.hyperparameters()[0]["trend_slope_sd"] > 0.0
+        assert g.shift == 0.5  # the kernels see u − 0.5
+        U = U - g.shift
     one = g._gps[0]
     K = one.kernel(U) + (one.noise + 1e-10) * np.eye(len(y))
     z = (y - y.mean()) / y.std()
     Xs = np.random.default_rng(9).random((7, 2))
-    Ks = one.kernel(Xs, U)
+    Ks = one.kernel(Xs - g.shift, U)
     mu = y.mean() + y.std() * Ks @ np.linalg.solve(K, z)
-    var = y.std() ** 2 * (one.kernel.diag(Xs) - np.einsum("ij,ji->i", Ks, np.linalg.solve(K, Ks.T)))
+    var = y.std() ** 2 * (
+        one.kernel.diag(Xs - g.shift) - np.einsum("ij,ji->i", Ks, np.linalg.solve(K, Ks.T))
+    )
     m, v = g.predict(Xs)
     np.testing.assert_allclose(m[:, 0], mu, rtol=1e-9)
     np.testing.assert_allclose(v[:, 0], var, rtol=1e-7)

@@ -83,7 +83,8 @@ def kernel_parts(kernel: Any) -> tuple[float, np.ndarray, float, float]:
 
 
 def latent_kernel(kernel: Any, A: np.ndarray, B: np.ndarray, nu: float) -> np.ndarray:
-    """k(A, B) of the latent mean (no white noise): σ_f² Matérn_ν + c_lin (σ_0² + a·b)."""
+    """k(A, B) of the latent mean (no white noise): σ_f² Matérn_ν + c_lin (σ_0² + a·b), a and b
+    the inputs less :attr:`GPSurrogate.shift` (0.5 with the linear trend)."""
     sf2, ell, c, s0 = kernel_parts(kernel)
     K = matern(A, B, sf2, ell, nu)
     if c > 0.0:
@@ -186,6 +187,9 @@ class GPSurrogate:
         if trend not in TRENDS:
             raise ParameterError("trend", trend, "one of " + ", ".join(TRENDS))
         self.trend = trend
+        #: inputs are shifted by this before the kernels (the linear trend's prior is then
+        #: symmetric about the centre of the cube; the Matérn term does not see a shift)
+        self.shift = 0.5 if trend == "linear" else 0.0
         if nu not in (1.5, 2.5):
             raise ParameterError("nu", nu, "1.5 or 2.5 (Matérn smoothness)")
         if not max_length_scale > 0.01:
@@ -223,7 +227,7 @@ class GPSurrogate:
         self.replicate_df_: list[int] = []
         for j in range(Y.shape[1]):
             ok = np.isfinite(Y[:, j])
-            X, y = U[ok], Y[ok, j]
+            X, y = U[ok] - self.shift, Y[ok, j]
             if X.shape[0] < 2:
                 raise ParameterError(f"Y[:, {j}]", int(X.shape[0]), "at least 2 finite responses")
             m = float(y.mean())
@@ -285,7 +289,7 @@ class GPSurrogate:
         """Posterior mean and variance of each response at ``U`` (m, k): two (m, r) arrays in
         the responses' units; the latent mean's variance, plus one run's noise if ``noisy``."""
         self._check()
-        U = np.atleast_2d(np.asarray(U, float))
+        U = np.atleast_2d(np.asarray(U, float)) - self.shift
         mu = np.empty((U.shape[0], len(self._gps)))
         var = np.empty_like(mu)
         for j, g in enumerate(self._gps):
@@ -303,8 +307,8 @@ class GPSurrogate:
         """Posterior covariance of the latent means between points A (a, k) and B (b, k):
         cov_j(a, b) = s_j² (k(a, b) − k(a, X)(K + σ_n² I)⁻¹k(X, b)); shape (r, a, b)."""
         self._check()
-        A = np.atleast_2d(np.asarray(A, float))
-        B = np.atleast_2d(np.asarray(B, float))
+        A = np.atleast_2d(np.asarray(A, float)) - self.shift
+        B = np.atleast_2d(np.asarray(B, float)) - self.shift
         out = np.empty((len(self._gps), A.shape[0], B.shape[0]))
         for j, g in enumerate(self._gps):
             kx = g.kernel
@@ -334,7 +338,7 @@ class GPSurrogate:
                 g.noise,
                 g.y_mean,
                 g.y_std,
-                np.vstack([g.X, U_new]),
+                np.vstack([g.X, U_new - self.shift]),
                 np.concatenate([g.z, (Y_new[:, j] - g.y_mean) / g.y_std]),
                 float("nan"),
             )
