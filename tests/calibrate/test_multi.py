@@ -473,3 +473,32 @@ def test_discrepancy_percent_reaches_the_likelihood_and_is_refused_for_the_chain
     with pytest.raises(ParameterError) as e:
         campaign_config_from_dict(cfg, HERE)
     assert e.value.field.startswith("responses")
+
+
+def test_the_bayes_example_is_the_main_jobs_model_on_the_bayesian_route():
+    """examples/ftb_bayes.toml (issue 27 item 4): the main job's responses, factors, ranges and
+    model overrides, its 12.7 mm probe, on the Bayesian route; it loads and resolves."""
+    from demcal.calibrate import load_campaign_config
+    from demcal.calibrate.bayes_route import plan
+    from demcal.calibrate.resolve import Resolver
+
+    ex = HERE.parents[1] / "examples"
+    bayes = load_campaign_config(ex / "ftb_bayes.toml")
+    main = load_campaign_config(ex / "ftb_calibration.toml")
+    assert bayes.strategy.method == "bayesian"
+    assert [(r.test_name, r.index, r.measured) for r in bayes.responses] == [
+        (r.test_name, r.index, r.measured) for r in main.responses
+    ]
+    assert {f: (v.low, v.high) for f, v in bayes.factors.items()} == {
+        f: (v.low, v.high) for f, v in main.factors.items()
+    }
+    for key in ("bonds.joint", "bonds.heterogeneity", "interactions.FTB-FTB.static_friction"):
+        assert bayes.test.overrides[key] == main.test.overrides[key]
+    assert bayes.test.preset == main.test.preset == "full"
+    assert bayes.validation.compression_config == main.validation.compression_config
+    # 18 points x 2 tests + (4 draws + 3 at the point estimate) x 4 validation tests
+    assert plan(bayes) == {"bayesian": 36, "predictive": 28}
+    r = Resolver(bayes)
+    r.check()
+    task = r.task("compression", bayes.base_point(), bayes.campaign.seed)[0]
+    assert task.index == "structural_rupture_force_N"
