@@ -825,6 +825,8 @@ def main(argv: list[str] | None = None) -> int:
                     rows.append({"seed": s, **score(inst, out, h, widths[s], frees[s])})
             if m == "bayesian" and a.discrepancy > 0:
                 m = "bayesian_discrepancy"
+            elif m == "bayesian" and a.trend != "none":
+                m = f"bayesian_{a.trend}_trend"  # an option's row, not the default route
             methods[m] = aggregate(rows, p, with_runs=True)
             methods[m]["wall_s"] = round(time.perf_counter() - tm, 1)
             rows_p[m] = rows

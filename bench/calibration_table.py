@@ -13,7 +13,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-ORDER = ("bayesian", "bayesian_discrepancy", "chain", "least_squares", "sobol_best")
+ORDER = (
+    "bayesian",
+    "bayesian_discrepancy",
+    "bayesian_linear_trend",
+    "chain",
+    "least_squares",
+    "sobol_best",
+)
 
 
 def _f(x: Any, nd: int = 2) -> str:
@@ -94,7 +101,7 @@ def check(d: dict[str, Any]) -> str:
     out = []
     for c in d["cases"]:
         ex = d["exact_posterior"].get(c["name"]) or {}
-        for m in ("bayesian", "bayesian_discrepancy"):
+        for m in ("bayesian", "bayesian_discrepancy", "bayesian_linear_trend"):
             v = c["methods"].get(m)
             if v is None:
                 continue
