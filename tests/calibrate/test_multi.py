@@ -496,8 +496,8 @@ def test_the_bayes_example_is_the_main_jobs_model_on_the_bayesian_route():
         assert bayes.test.overrides[key] == main.test.overrides[key]
     assert bayes.test.preset == main.test.preset == "full"
     assert bayes.validation.compression_config == main.validation.compression_config
-    # 60 points x 2 tests + (4 draws + 3 at the point estimate) x 4 validation tests
-    assert plan(bayes) == {"bayesian": 120, "predictive": 28}
+    # 30 points x 2 tests + (4 draws + 3 at the point estimate) x 4 validation tests
+    assert plan(bayes) == {"bayesian": 60, "predictive": 28}
     r = Resolver(bayes)
     r.check()
     task = r.task("compression", bayes.base_point(), bayes.campaign.seed)[0]
