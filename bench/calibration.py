@@ -744,43 +744,14 @@ def main(argv: list[str] | None = None) -> int:
         p = PROBLEMS[name]
         budget = a.budget or (100 if p.k >= 6 else 60)
         t0 = time.perf_counter()
-        ex_rows, widths, frees = [], {}, {}
-        for s in seeds:
-            inst = Instance(p, s)
-            key = f"{name}:{s}"
-            if key not in cache:
-                S = exact_posterior(inst, seed=s)
-                w = float(np.mean(np.quantile(S, 0.975, axis=0) - np.quantile(S, 0.025, axis=0)))
-                cache[key] = {"seed": s, "width_exact": w, **score(inst, {"samples": S}, None, w)}
-            row = cache[key]
-            widths[s] = row["width_exact"]
-            frees[s] = np.array(row["free"], float).reshape(p.k, -1)
-            ex_rows.append(row)
-        if a.exact_cache:
-            Path(a.exact_cache).write_text(json.dumps(cache, default=_jsonable))
+        ex_rows, widths, frees = exact_rows(p, seeds, cache, 0.0)
         # the reference of the route with its discrepancy term: the exact posterior with the
         # same term (the same likelihood), its widths and free directions
         ex_rows_d, widths_d, frees_d = [], dict(widths), dict(frees)
         if a.discrepancy > 0 and "bayesian" in a.methods:
-            for s in seeds:
-                inst = Instance(p, s)
-                key = f"{name}:{s}:discrepancy{a.discrepancy:g}"
-                if key not in cache:
-                    S = exact_posterior(inst, seed=s, discrepancy=a.discrepancy)
-                    w = float(
-                        np.mean(np.quantile(S, 0.975, axis=0) - np.quantile(S, 0.025, axis=0))
-                    )
-                    cache[key] = {
-                        "seed": s,
-                        "width_exact": w,
-                        **score(inst, {"samples": S}, None, w),
-                    }
-                row = cache[key]
-                widths_d[s] = row["width_exact"]
-                frees_d[s] = np.array(row["free"], float).reshape(p.k, -1)
-                ex_rows_d.append(row)
-            if a.exact_cache:
-                Path(a.exact_cache).write_text(json.dumps(cache, default=_jsonable))
+            ex_rows_d, widths_d, frees_d = exact_rows(p, seeds, cache, a.discrepancy)
+        if a.exact_cache:
+            Path(a.exact_cache).write_text(json.dumps(cache, default=_jsonable))
         ex = aggregate(ex_rows, p, with_runs=False)
         exact_out[name] = {
             "coverage_per_factor": ex["coverage_per_factor"],
@@ -885,6 +856,27 @@ def main(argv: list[str] | None = None) -> int:
     if a.json:
         print(json.dumps(out, default=_jsonable))
     return 0
+
+
+def exact_rows(
+    p: Problem, seeds: list[int], cache: dict[str, Any], discrepancy: float
+) -> tuple[list[dict[str, Any]], dict[int, float], dict[int, np.ndarray]]:
+    """The exact posterior's scored rows per seed (from ``cache`` or sampled and cached; with
+    ``discrepancy`` > 0 the likelihood with the route's discrepancy term), its widths and free
+    directions by seed."""
+    rows, widths, frees = [], {}, {}
+    for s in seeds:
+        inst = Instance(p, s)
+        key = f"{p.name}:{s}" + (f":discrepancy{discrepancy:g}" if discrepancy > 0 else "")
+        if key not in cache:
+            S = exact_posterior(inst, seed=s, discrepancy=discrepancy)
+            w = float(np.mean(np.quantile(S, 0.975, axis=0) - np.quantile(S, 0.025, axis=0)))
+            cache[key] = {"seed": s, "width_exact": w, **score(inst, {"samples": S}, None, w)}
+        row = cache[key]
+        widths[s] = row["width_exact"]
+        frees[s] = np.array(row["free"], float).reshape(p.k, -1)
+        rows.append(row)
+    return rows, widths, frees
 
 
 def case_entry(p: Problem, budget: int) -> dict[str, Any]:
