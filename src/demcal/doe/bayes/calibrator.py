@@ -19,8 +19,10 @@ Order of work::
               surrogate as sure as the lab, which takes of the order of (τ/se)² runs near the
               posterior when the run scatter τ dwarfs the lab's standard error)
     ask()  -> if the budget is spent:        "done" (reason "budget")
-              if max_j ρ_j <= stop_ratio and the posterior pins at least one direction
-              (sampler.identifiability; a surrogate that found no dependence is a constant):
+              if max_j ρ_j <= stop_ratio, the posterior pins at least one direction to
+              WELL_PINNED (half) of what the box allows (a surrogate that found no dependence
+              is a constant) and its pinned directions turned by <= STABLE_ANGLE_DEG since
+              the last batch (sampler.identifiability, at most r pinned):
                                               "confirm": runs at the posterior's highest-density
                                               sample (confirm_replicates of them)
               else:                           "batch": `batch` points of largest Var L
